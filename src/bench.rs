@@ -1,0 +1,141 @@
+//! `tapas bench`: engine throughput in particle-steps per second on settled packs, at rest and during a
+//! tap, for 1 and 2 threads and both models, printed as a table.
+
+use std::time::Instant;
+
+use crate::error::Result;
+use crate::sim::pack::{DEFAULT_AREA_FRACTION, StaticCriterion, random_column, settle};
+use crate::sim::{Engine, Model, Params};
+
+/// One system to benchmark.
+#[derive(Debug, Clone)]
+pub struct System {
+    /// Label in the table.
+    pub label: String,
+    /// Model.
+    pub model: Model,
+    /// Cell width.
+    pub width: f64,
+    /// Number of grains.
+    pub n: usize,
+}
+
+/// One row of the table.
+#[derive(Debug, Clone)]
+pub struct Row {
+    /// System label.
+    pub system: String,
+    /// "rest" or "tap G=10".
+    pub phase: String,
+    /// Threads used.
+    pub threads: usize,
+    /// Steps timed.
+    pub steps: u64,
+    /// Wall seconds.
+    pub seconds: f64,
+    /// Particle-steps per second.
+    pub particle_steps_per_s: f64,
+    /// Mean listed pairs per grain.
+    pub pairs_per_grain: f64,
+}
+
+/// The default systems: the paper's N = 546, L = 27.3 and N = 2132, L = 53.3, quasi-2D; N = 546 planar.
+pub fn default_systems() -> Vec<System> {
+    vec![
+        System {
+            label: "q2d N=546 L=27.3".into(),
+            model: Model::Quasi2d,
+            width: 27.3,
+            n: 546,
+        },
+        System {
+            label: "q2d N=2132 L=53.3".into(),
+            model: Model::Quasi2d,
+            width: 53.3,
+            n: 2132,
+        },
+        System {
+            label: "2D N=546 L=27.3".into(),
+            model: Model::Planar,
+            width: 27.3,
+            n: 546,
+        },
+    ]
+}
+
+/// Prepares a settled pack (pour and settle, capped at `settle_cap` steps) for `sys`.
+pub fn settled_engine(sys: &System, seed: u64, settle_cap: u64) -> Result<Engine> {
+    let params = Params {
+        model: sys.model,
+        width: sys.width,
+        ..Params::default()
+    };
+    let pos = random_column(&params, sys.n, seed, DEFAULT_AREA_FRACTION)?;
+    let mut e = Engine::new(params, &pos, 1)?;
+    settle(&mut e, &StaticCriterion::default(), settle_cap, |_| {})?;
+    Ok(e)
+}
+
+/// Times `steps` steps of `engine` in its current phase.
+fn time_steps(engine: &mut Engine, steps: u64) -> Result<f64> {
+    let t0 = Instant::now();
+    engine.run(steps)?;
+    Ok(t0.elapsed().as_secs_f64())
+}
+
+/// Runs the benchmark: for each system, `steps` steps at rest and `steps` steps from the start of a
+/// Γ = 10 tap (ω of d_phys = 1 mm, 33 Hz), each with 1 and 2 threads from the same settled state.
+pub fn run(systems: &[System], steps: u64, settle_cap: u64, mut log: impl FnMut(&str)) -> Result<Vec<Row>> {
+    let omega = 2.0 * std::f64::consts::PI * 33.0 * (1e-3f64 / 9.81).sqrt();
+    let gamma = 10.0;
+    let mut rows = Vec::new();
+    for sys in systems {
+        log(&format!(
+            "preparing {} (pour and settle, <= {settle_cap} steps)",
+            sys.label
+        ));
+        let base = settled_engine(sys, 7, settle_cap)?;
+        let snapshot = base.snapshot();
+        for phase in ["rest", "tap"] {
+            for threads in [1usize, 2] {
+                let mut e = Engine::from_snapshot(base.params().clone(), &snapshot, threads)?;
+                if phase == "tap" {
+                    e.start_tap(gamma / (omega * omega), omega);
+                }
+                let seconds = time_steps(&mut e, steps)?;
+                let row = Row {
+                    system: sys.label.clone(),
+                    phase: if phase == "tap" {
+                        format!("tap G={gamma}")
+                    } else {
+                        "rest".into()
+                    },
+                    threads,
+                    steps,
+                    seconds,
+                    particle_steps_per_s: (sys.n as f64 * steps as f64) / seconds,
+                    pairs_per_grain: e.pairs().len() as f64 / sys.n as f64,
+                };
+                log(&format_row(&row));
+                rows.push(row);
+            }
+        }
+    }
+    Ok(rows)
+}
+
+/// The table header.
+pub fn header() -> String {
+    format!(
+        "{:<20} {:<10} {:>7} {:>8} {:>9} {:>16} {:>8}",
+        "system", "phase", "threads", "steps", "seconds", "particle-steps/s", "pairs/N"
+    )
+}
+
+/// One table line.
+pub fn format_row(r: &Row) -> String {
+    format!(
+        "{:<20} {:<10} {:>7} {:>8} {:>9.3} {:>16.3e} {:>8.2}",
+        r.system, r.phase, r.threads, r.steps, r.seconds, r.particle_steps_per_s, r.pairs_per_grain
+    )
+}

@@ -1,0 +1,10 @@
+//! tapas — Tapped Packing Analysis Suite: a DEM simulator of tapped quasi-2D granular columns and the
+//! analysis stages that reproduce Gago, Maza & Pugnaloni, Phys. Rev. E 91, 032207 (2015).
+#![warn(missing_docs)]
+
+pub mod bench;
+pub mod cli;
+pub mod error;
+pub mod sim;
+
+pub use error::{Error, Result};

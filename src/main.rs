@@ -1,0 +1,14 @@
+//! The `tapas` binary: parses the command line and dispatches to the library; prints the error chain once.
+
+use clap::Parser;
+
+fn main() -> std::process::ExitCode {
+    let cli = tapas::cli::Cli::parse();
+    match tapas::cli::run(cli) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

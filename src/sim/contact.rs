@@ -1,0 +1,205 @@
+//! The contact law: linear spring–dashpot with tangential history and Coulomb cap (LAMMPS `gran/hooke/history`).
+//!
+//! Gago, Maza & Pugnaloni, Phys. Rev. E 91, 032207 (2015), doi:10.1103/PhysRevE.91.032207, Sec. II, whose
+//! parameters are LAMMPS inputs (Silbert et al., Phys. Rev. E 64, 051302 (2001), the model of its Refs. 19–20).
+//! DESIGN §1 spells the law out; this file is that law and nothing else (no loops, no accumulation).
+//!
+//! | code            | paper / DESIGN            | units                 |
+//! |-----------------|---------------------------|-----------------------|
+//! | `normal`        | n, unit vector from j to i | –                    |
+//! | `overlap`       | δ = d − \|r_ij\|           | d                    |
+//! | `rel_velocity`  | v_i − v_j (centres)        | sqrt(g d)            |
+//! | `spin`          | r_i ω_i + r_j ω_j          | sqrt(g d)            |
+//! | `m_eff`         | m_i m_j/(m_i+m_j); wall: m_i | m                  |
+//! | `kn`, `kt`      | k_n, k_s = (2/7) k_n       | m g / d              |
+//! | `gamma_n/t`     | γ_n, γ_s per unit m_eff    | 1/sqrt(d/g)          |
+//! | `mu`            | μ                          | –                    |
+//! | `history`       | ξ, accumulated tangential displacement | d        |
+//!
+//! Choices, each as LAMMPS makes them (pair_gran_hooke_history.cpp, fix_wall_gran.cpp):
+//! - the normal damping is not clamped: a separating contact may pull (F_n < 0) for a few steps;
+//! - ξ += v_t dt, then ξ is projected onto the plane normal to the current n (its length is not preserved);
+//! - the Coulomb cap compares |F_t| with μ |F_n|, F_n including its damping part; on slip ξ is reset to the
+//!   value that reproduces the capped force, ξ = −(F_t,capped + m_eff γ_t v_t)/k_t;
+//! - lever arms are the radius, not reduced by the overlap (in `spin` and in the torque −r n × F_t).
+
+use nalgebra::Vector3;
+
+/// Constants of the contact law (identical for grain–grain and grain–wall contacts, paper Sec. II).
+#[derive(Debug, Clone, Copy)]
+pub struct ContactLaw {
+    /// Normal stiffness k_n.
+    pub kn: f64,
+    /// Tangential stiffness k_t.
+    pub kt: f64,
+    /// Normal damping per unit effective mass γ_n.
+    pub gamma_n: f64,
+    /// Tangential damping per unit effective mass γ_t.
+    pub gamma_t: f64,
+    /// Friction coefficient μ.
+    pub mu: f64,
+}
+
+/// Geometry and kinematics of one contact, seen from grain i.
+#[derive(Debug, Clone, Copy)]
+pub struct ContactInput {
+    /// Unit normal from j (or the wall) to i.
+    pub normal: Vector3<f64>,
+    /// Overlap δ > 0.
+    pub overlap: f64,
+    /// Relative velocity of the centres, v_i − v_j (v_j = wall velocity for a wall).
+    pub rel_velocity: Vector3<f64>,
+    /// r_i ω_i + r_j ω_j (r_i ω_i for a wall, which does not rotate).
+    pub spin: Vector3<f64>,
+    /// Effective mass.
+    pub m_eff: f64,
+}
+
+/// Forces on grain i from one contact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactForce {
+    /// Normal force on i, F_n n (F_n may be negative: unclamped damping).
+    pub normal: Vector3<f64>,
+    /// Tangential force on i, F_t.
+    pub tangential: Vector3<f64>,
+}
+
+impl ContactLaw {
+    /// Forces on i and the updated history ξ. With `update_history = false` ξ is left as it is
+    /// (LAMMPS does this for the force evaluation that sets up a run).
+    #[inline(always)]
+    pub fn force(
+        &self,
+        c: &ContactInput,
+        history: &mut Vector3<f64>,
+        dt: f64,
+        update_history: bool,
+    ) -> ContactForce {
+        let n = c.normal;
+        // Normal part: F_n = k_n δ − m_eff γ_n v_n.
+        let vn = c.rel_velocity.dot(&n);
+        let fn_scalar = self.kn * c.overlap - c.m_eff * self.gamma_n * vn;
+        // Tangential relative velocity of the contact points: v_t + n × (r_i ω_i + r_j ω_j).
+        let vt = c.rel_velocity - n * vn + n.cross(&c.spin);
+        let mut xi = *history;
+        if update_history {
+            xi += vt * dt;
+            xi -= n * xi.dot(&n);
+        }
+        let damping = vt * (c.m_eff * self.gamma_t);
+        let mut ft = -(xi * self.kt + damping);
+        let ft_mag = ft.norm();
+        let cap = self.mu * fn_scalar.abs();
+        if ft_mag > cap {
+            // Sliding: scale F_t to the Coulomb cap and make ξ consistent with it.
+            let scale = cap / ft_mag;
+            ft *= scale;
+            if self.kt > 0.0 {
+                xi = -(ft + damping) / self.kt;
+            }
+        }
+        if update_history {
+            *history = xi;
+        }
+        ContactForce {
+            normal: n * fn_scalar,
+            tangential: ft,
+        }
+    }
+}
+
+/// Torque on a grain of radius `radius` from tangential force `ft` at the contact in direction −`normal`
+/// from its centre: τ = (−r n) × F_t (lever = radius, DESIGN §1). The same expression holds for j with its
+/// own radius, since both the lever and the force flip.
+#[inline(always)]
+pub fn torque(radius: f64, normal: &Vector3<f64>, ft: &Vector3<f64>) -> Vector3<f64> {
+    -(normal.cross(ft)) * radius
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn law() -> ContactLaw {
+        ContactLaw {
+            kn: 1e5,
+            kt: 2e5 / 7.0,
+            gamma_n: 150.0,
+            gamma_t: 100.0,
+            mu: 0.5,
+        }
+    }
+
+    #[test]
+    fn static_overlap_gives_spring_force_only() {
+        let c = ContactInput {
+            normal: Vector3::z(),
+            overlap: 1e-5,
+            rel_velocity: Vector3::zeros(),
+            spin: Vector3::zeros(),
+            m_eff: 1.0,
+        };
+        let mut h = Vector3::zeros();
+        let f = law().force(&c, &mut h, 1e-4, true);
+        assert_eq!(f.normal, Vector3::new(0.0, 0.0, 1.0)); // k_n δ = 1e5 · 1e-5 = 1 = m g
+        assert_eq!(f.tangential, Vector3::zeros());
+    }
+
+    #[test]
+    fn coulomb_cap_holds_and_history_matches_capped_force() {
+        let l = law();
+        let c = ContactInput {
+            normal: Vector3::z(),
+            overlap: 1e-4,
+            rel_velocity: Vector3::new(2.0, 0.5, 0.0),
+            spin: Vector3::zeros(),
+            m_eff: 0.5,
+        };
+        let mut h = Vector3::new(0.01, 0.0, 0.0);
+        let f = l.force(&c, &mut h, 1e-4, true);
+        let fnm = f.normal.norm();
+        assert!((f.tangential.norm() - l.mu * fnm).abs() < 1e-12 * fnm);
+        // ξ reproduces the capped force without the cap.
+        let vt = Vector3::new(2.0, 0.5, 0.0);
+        let rebuilt = -(h * l.kt + vt * (0.5 * l.gamma_t));
+        assert!((rebuilt - f.tangential).norm() < 1e-9);
+        assert!(h.dot(&c.normal).abs() < 1e-15, "history stays tangential");
+    }
+
+    #[test]
+    fn swapping_i_and_j_flips_the_force() {
+        let l = law();
+        let n = Vector3::new(0.6, 0.0, 0.8);
+        let v = Vector3::new(0.3, -0.1, 0.2);
+        let s = Vector3::new(0.1, 0.4, -0.2);
+        let mut hi = Vector3::new(1e-4, 0.0, -0.75e-4);
+        let mut hj = -hi;
+        let fi = l.force(
+            &ContactInput {
+                normal: n,
+                overlap: 2e-4,
+                rel_velocity: v,
+                spin: s,
+                m_eff: 0.5,
+            },
+            &mut hi,
+            1e-4,
+            true,
+        );
+        let fj = l.force(
+            &ContactInput {
+                normal: -n,
+                overlap: 2e-4,
+                rel_velocity: -v,
+                spin: s,
+                m_eff: 0.5,
+            },
+            &mut hj,
+            1e-4,
+            true,
+        );
+        assert!((fi.normal + fj.normal).norm() < 1e-12);
+        assert!((fi.tangential + fj.tangential).norm() < 1e-12);
+        assert!((hi + hj).norm() < 1e-18);
+    }
+}

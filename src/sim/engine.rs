@@ -1,0 +1,795 @@
+//! The DEM engine: grains in the moving cell, velocity Verlet for translation and rotation, forces from
+//! the contact law over the Verlet list and the walls, guards against unphysical states.
+//!
+//! State (reduced units): positions x [d], velocities v [sqrt(gd)], angular velocities ω [sqrt(g/d)],
+//! forces f [mg], torques τ [mgd], one `Kinematics` and one `Loads` per grain (array of small structs:
+//! the pair loop gathers x, v, ω of a grain from one cache line pair), tangential histories per pair
+//! (in the neighbour list) and per grain–wall contact (`WallSlots`).
+//!
+//! A step (velocity Verlet, as LAMMPS `fix nve/sphere`): half-kick and drift; rebuild the list if due;
+//! forces at the new positions with the half-step velocities; half-kick. Forces are computed per pair and
+//! then summed per grain in a fixed order (CSR rows), so the result is bit-identical whatever the number
+//! of threads.
+
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
+use super::cell::{Cell, Drive, N_WALLS, WALLS};
+use super::contact::{ContactInput, ContactLaw, torque};
+use super::neighbor::{NeighborList, PairSlot};
+use super::params::{DIAMETER, INERTIA, MASS, Model, Params, RADIUS};
+use crate::error::{Error, Result};
+
+/// Position, velocity and angular velocity of one grain.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Kinematics {
+    /// Centre position [d].
+    pub x: Vector3<f64>,
+    /// Velocity [sqrt(g d)].
+    pub v: Vector3<f64>,
+    /// Angular velocity [sqrt(g/d)].
+    pub w: Vector3<f64>,
+}
+
+/// Total force and torque on one grain from the last force evaluation (gravity and external force included).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Loads {
+    /// Force [m g].
+    pub f: Vector3<f64>,
+    /// Torque [m g d].
+    pub t: Vector3<f64>,
+}
+
+/// Contact state of one grain with each wall (indexed by `Wall as usize`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct WallSlots {
+    /// Tangential history ξ.
+    pub history: [Vector3<f64>; N_WALLS],
+    /// Total force of the wall on the grain.
+    pub force: [Vector3<f64>; N_WALLS],
+    /// Tangential part of `force`.
+    pub tangential: [Vector3<f64>; N_WALLS],
+    /// Overlap with the wall (0 when not in contact).
+    pub overlap: [f64; N_WALLS],
+}
+
+/// Mean kinetic energy per grain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KineticEnergy {
+    /// Translational, (1/2) m v² per grain [m g d].
+    pub translational: f64,
+    /// Rotational, (1/2) I ω² per grain [m g d].
+    pub rotational: f64,
+}
+
+impl KineticEnergy {
+    /// Translational plus rotational.
+    pub fn total(&self) -> f64 {
+        self.translational + self.rotational
+    }
+}
+
+/// One contact of a configuration, as stored in contact tables.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactRecord {
+    /// Grain i (the force is the force on i).
+    pub i: u32,
+    /// Grain j ≥ 0, or a wall code (−1 base … −5 back, see `Wall::code`).
+    pub j: i64,
+    /// Contact point, at d/2 − δ/2 from the centre of i along −n (midway through the overlap).
+    pub point: Vector3<f64>,
+    /// Normal force on i.
+    pub normal: Vector3<f64>,
+    /// Tangential force on i.
+    pub tangential: Vector3<f64>,
+    /// Overlap δ.
+    pub overlap: f64,
+}
+
+/// The complete dynamic state of an engine: restoring it continues the run bit for bit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Steps taken.
+    pub step: u64,
+    /// Cell motion.
+    pub drive: Drive,
+    /// Grain states.
+    pub kin: Vec<Kinematics>,
+    /// Forces of the last evaluation (velocity Verlet needs them for the next half-kick).
+    pub loads: Vec<Loads>,
+    /// Grain–wall contact states.
+    pub walls: Vec<WallSlots>,
+    /// Listed pairs with histories, in CSR order.
+    pub pairs: Vec<PairSlot>,
+    /// Positions at the last list build.
+    pub reference: Vec<Vector3<f64>>,
+    /// List builds so far.
+    pub builds: u64,
+}
+
+const PAIR_CHUNK: usize = 512;
+const GRAIN_CHUNK: usize = 256;
+
+/// The engine: state, contact histories and neighbour list of one cell of grains.
+pub struct Engine {
+    params: Params,
+    law: ContactLaw,
+    cell: Cell,
+    kin: Vec<Kinematics>,
+    loads: Vec<Loads>,
+    walls: Vec<WallSlots>,
+    external: Vec<Vector3<f64>>,
+    nlist: NeighborList,
+    step: u64,
+    drive: Drive,
+    pool: Option<rayon::ThreadPool>,
+    scratch: Vec<Vector3<f64>>,
+}
+
+/// Constants the kernels need, copied out of the engine so the kernels borrow nothing mutable from it.
+#[derive(Clone, Copy)]
+struct StepConsts {
+    law: ContactLaw,
+    cell: Cell,
+    dt: f64,
+    gravity: f64,
+    planar: bool,
+    update_history: bool,
+    z_cell: f64,
+    v_cell: f64,
+}
+
+/// Largest overlap initial positions may have [d]: a pack restored from a static state overlaps by ~1e-4.
+pub const INITIAL_OVERLAP_TOLERANCE: f64 = 0.01;
+
+impl Engine {
+    /// An engine for grains at `positions` (velocities zero) with `threads` worker threads (1 = serial).
+    /// In the planar model y is set to thickness/2. Errors name the parameter or the grains at fault.
+    pub fn new(params: Params, positions: &[Vector3<f64>], threads: usize) -> Result<Engine> {
+        params.validate()?;
+        if positions.is_empty() {
+            return Err(Error::Parameter {
+                name: "n_grains".into(),
+                value: "0".into(),
+                allowed: ">= 1 grain".into(),
+            });
+        }
+        let planar = params.model == Model::Planar;
+        let cell = Cell {
+            width: params.width,
+            thickness: params.thickness,
+            has_front_back: !planar,
+        };
+        let mut kin: Vec<Kinematics> = positions
+            .iter()
+            .map(|&x| Kinematics {
+                x,
+                ..Default::default()
+            })
+            .collect();
+        if planar {
+            for k in &mut kin {
+                k.x.y = 0.5 * params.thickness;
+            }
+        }
+        check_initial(&kin, &cell)?;
+        let pool = make_pool(threads)?;
+        let law = ContactLaw {
+            kn: params.kn,
+            kt: params.kt,
+            gamma_n: params.gamma_n,
+            gamma_t: params.gamma_t,
+            mu: params.mu,
+        };
+        let n = kin.len();
+        let mut engine = Engine {
+            nlist: NeighborList::new(DIAMETER + params.skin),
+            params,
+            law,
+            cell,
+            kin,
+            loads: vec![Loads::default(); n],
+            walls: vec![WallSlots::default(); n],
+            external: Vec::new(),
+            step: 0,
+            drive: Drive::Rest,
+            pool,
+            scratch: Vec::with_capacity(n),
+        };
+        engine.check_pair_overlaps()?;
+        engine.rebuild();
+        engine.compute_forces(false);
+        Ok(engine)
+    }
+
+    /// The complete dynamic state.
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            step: self.step,
+            drive: self.drive,
+            kin: self.kin.clone(),
+            loads: self.loads.clone(),
+            walls: self.walls.clone(),
+            pairs: self.nlist.pairs.clone(),
+            reference: self.nlist.reference.clone(),
+            builds: self.nlist.builds,
+        }
+    }
+
+    /// An engine continuing exactly from `snap` (external forces are not part of a snapshot).
+    pub fn from_snapshot(params: Params, snap: &Snapshot, threads: usize) -> Result<Engine> {
+        params.validate()?;
+        let n = snap.kin.len();
+        let consistent = n > 0
+            && snap.loads.len() == n
+            && snap.walls.len() == n
+            && snap.reference.len() == n
+            && snap.pairs.iter().all(|p| p.i < p.j && (p.j as usize) < n)
+            && snap.pairs.windows(2).all(|w| (w[0].i, w[0].j) < (w[1].i, w[1].j));
+        if !consistent {
+            return Err(Error::InitialState(format!(
+                "snapshot is inconsistent: {n} grains, {} loads, {} wall slots, {} reference positions, {} pairs",
+                snap.loads.len(),
+                snap.walls.len(),
+                snap.reference.len(),
+                snap.pairs.len()
+            )));
+        }
+        let planar = params.model == Model::Planar;
+        let cell = Cell {
+            width: params.width,
+            thickness: params.thickness,
+            has_front_back: !planar,
+        };
+        let law = ContactLaw {
+            kn: params.kn,
+            kt: params.kt,
+            gamma_n: params.gamma_n,
+            gamma_t: params.gamma_t,
+            mu: params.mu,
+        };
+        let mut nlist = NeighborList::new(DIAMETER + params.skin);
+        nlist.restore(snap.pairs.clone(), snap.reference.clone(), snap.builds);
+        Ok(Engine {
+            params,
+            law,
+            cell,
+            kin: snap.kin.clone(),
+            loads: snap.loads.clone(),
+            walls: snap.walls.clone(),
+            external: Vec::new(),
+            nlist,
+            step: snap.step,
+            drive: snap.drive,
+            pool: make_pool(threads)?,
+            scratch: Vec::with_capacity(n),
+        })
+    }
+
+    fn check_pair_overlaps(&mut self) -> Result<()> {
+        self.rebuild();
+        for p in &self.nlist.pairs {
+            let d = (self.kin[p.i as usize].x - self.kin[p.j as usize].x).norm();
+            if DIAMETER - d > INITIAL_OVERLAP_TOLERANCE {
+                return Err(Error::InitialState(format!(
+                    "grains {} and {} overlap by {:.4e} d (tolerance {INITIAL_OVERLAP_TOLERANCE} d)",
+                    p.i,
+                    p.j,
+                    DIAMETER - d
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Changes the number of worker threads (results do not depend on it).
+    pub fn set_threads(&mut self, threads: usize) -> Result<()> {
+        self.pool = make_pool(threads)?;
+        Ok(())
+    }
+
+    /// Model parameters.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+    /// Number of grains.
+    pub fn len(&self) -> usize {
+        self.kin.len()
+    }
+    /// Whether there are no grains (never true for a constructed engine).
+    pub fn is_empty(&self) -> bool {
+        self.kin.is_empty()
+    }
+    /// Steps taken since the start.
+    pub fn step_index(&self) -> u64 {
+        self.step
+    }
+    /// Simulated time, step · dt.
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.params.dt
+    }
+    /// Grain states.
+    pub fn kinematics(&self) -> &[Kinematics] {
+        &self.kin
+    }
+    /// Forces and torques of the last evaluation.
+    pub fn loads(&self) -> &[Loads] {
+        &self.loads
+    }
+    /// Wall contact states.
+    pub fn wall_slots(&self) -> &[WallSlots] {
+        &self.walls
+    }
+    /// Listed pairs with their histories and last forces.
+    pub fn pairs(&self) -> &[PairSlot] {
+        &self.nlist.pairs
+    }
+    /// Number of neighbour-list builds so far.
+    pub fn rebuilds(&self) -> u64 {
+        self.nlist.builds
+    }
+    /// The cell's motion.
+    pub fn drive(&self) -> Drive {
+        self.drive
+    }
+    /// Cell displacement now.
+    pub fn cell_z(&self) -> f64 {
+        self.drive.z(self.step, self.params.dt)
+    }
+
+    /// Sets a grain's velocity (tests, initial conditions). Takes effect from the next step.
+    pub fn set_velocity(&mut self, i: usize, v: Vector3<f64>) {
+        self.kin[i].v = v;
+        self.apply_constraints(i);
+    }
+    /// Sets a grain's angular velocity.
+    pub fn set_angular_velocity(&mut self, i: usize, w: Vector3<f64>) {
+        self.kin[i].w = w;
+        self.apply_constraints(i);
+    }
+    /// Sets a constant external force on grain i (e.g. a push at its centre), applied every step.
+    pub fn set_external_force(&mut self, i: usize, f: Vector3<f64>) {
+        if self.external.is_empty() {
+            self.external = vec![Vector3::zeros(); self.kin.len()];
+        }
+        self.external[i] = f;
+    }
+
+    fn apply_constraints(&mut self, i: usize) {
+        if self.params.model == Model::Planar {
+            let k = &mut self.kin[i];
+            k.v.y = 0.0;
+            k.w.x = 0.0;
+            k.w.z = 0.0;
+        }
+    }
+
+    /// Starts one cycle of the cell at the current step.
+    pub fn start_tap(&mut self, amplitude: f64, omega: f64) {
+        self.drive = Drive::tap(self.step, amplitude, omega, self.params.dt);
+    }
+    /// Puts the cell to rest (it must be at z = 0 for the state to be consistent).
+    pub fn stop_drive(&mut self) {
+        self.drive = Drive::Rest;
+    }
+
+    /// Mean kinetic energy per grain.
+    pub fn kinetic_energy(&self) -> KineticEnergy {
+        let (mut t, mut r) = (0.0, 0.0);
+        for k in &self.kin {
+            t += k.v.norm_squared();
+            r += k.w.norm_squared();
+        }
+        let n = self.kin.len() as f64;
+        KineticEnergy {
+            translational: 0.5 * MASS * t / n,
+            rotational: 0.5 * INERTIA * r / n,
+        }
+    }
+
+    /// Centre-of-mass height.
+    pub fn center_of_mass_z(&self) -> f64 {
+        self.kin.iter().map(|k| k.x.z).sum::<f64>() / self.kin.len() as f64
+    }
+
+    /// Total force of each wall on the grains, summed in grain order.
+    pub fn wall_loads(&self) -> [Vector3<f64>; N_WALLS] {
+        let mut out = [Vector3::zeros(); N_WALLS];
+        for s in &self.walls {
+            for (o, f) in out.iter_mut().zip(&s.force) {
+                *o += f;
+            }
+        }
+        out
+    }
+
+    /// Every contact of the current state (grain–grain with i < j, then grain–wall per grain).
+    pub fn contacts(&self) -> Vec<ContactRecord> {
+        let mut out = Vec::new();
+        for p in &self.nlist.pairs {
+            if p.overlap > 0.0 {
+                let xi = self.kin[p.i as usize].x;
+                let n = (xi - self.kin[p.j as usize].x).normalize();
+                out.push(ContactRecord {
+                    i: p.i,
+                    j: i64::from(p.j),
+                    point: xi - n * (RADIUS - 0.5 * p.overlap),
+                    normal: p.force - p.tangential,
+                    tangential: p.tangential,
+                    overlap: p.overlap,
+                });
+            }
+        }
+        let z_cell = self.cell_z();
+        for (i, s) in self.walls.iter().enumerate() {
+            for &w in self.cell.walls() {
+                let k = w as usize;
+                if s.overlap[k] > 0.0 {
+                    let (_, n) = self.cell.distance(w, &self.kin[i].x, z_cell);
+                    out.push(ContactRecord {
+                        i: i as u32,
+                        j: w.code(),
+                        point: self.kin[i].x - n * (RADIUS - 0.5 * s.overlap[k]),
+                        normal: s.force[k] - s.tangential[k],
+                        tangential: s.tangential[k],
+                        overlap: s.overlap[k],
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// Forces the neighbour list to be rebuilt now (e.g. at a static configuration, so that a run restored
+    /// from a checkpoint taken there continues identically).
+    pub fn rebuild(&mut self) {
+        self.scratch.clear();
+        self.scratch.extend(self.kin.iter().map(|k| k.x));
+        self.nlist.build(&self.scratch, self.cell.width);
+    }
+
+    fn consts(&self, update_history: bool) -> StepConsts {
+        StepConsts {
+            law: self.law,
+            cell: self.cell,
+            dt: self.params.dt,
+            gravity: self.params.gravity,
+            planar: self.params.model == Model::Planar,
+            update_history,
+            z_cell: self.drive.z(self.step, self.params.dt),
+            v_cell: self.drive.velocity(self.step, self.params.dt),
+        }
+    }
+
+    /// Evaluates all forces and torques at the current state (no kick). Returns the largest overlap.
+    /// `update_history = false` leaves the tangential histories as they are (set-up of a run).
+    pub fn compute_forces(&mut self, update_history: bool) -> f64 {
+        let c = self.consts(update_history);
+        let a = self.pair_forces(&c);
+        let b = self.grain_pass(&c, false);
+        a.max(b)
+    }
+
+    fn pair_forces(&mut self, c: &StepConsts) -> f64 {
+        let kin = &self.kin;
+        let pairs = &mut self.nlist.pairs;
+        match &self.pool {
+            None => pair_kernel(pairs, kin, c),
+            Some(pool) => pool.install(|| {
+                pairs
+                    .par_chunks_mut(PAIR_CHUNK)
+                    .map(|ch| pair_kernel(ch, kin, c))
+                    .reduce(|| 0.0, f64::max)
+            }),
+        }
+    }
+
+    /// Walls, sum of pair forces, gravity; then the closing half-kick if `kick`.
+    fn grain_pass(&mut self, c: &StepConsts, kick: bool) -> f64 {
+        let nl = &self.nlist;
+        let ext = &self.external;
+        let (kin, loads, walls) = (&mut self.kin, &mut self.loads, &mut self.walls);
+        match &self.pool {
+            None => grain_kernel(0, kin, loads, walls, nl, ext, c, kick),
+            Some(pool) => pool.install(|| {
+                kin.par_chunks_mut(GRAIN_CHUNK)
+                    .zip(loads.par_chunks_mut(GRAIN_CHUNK))
+                    .zip(walls.par_chunks_mut(GRAIN_CHUNK))
+                    .enumerate()
+                    .map(|(k, ((a, b), w))| grain_kernel(k * GRAIN_CHUNK, a, b, w, nl, ext, c, kick))
+                    .reduce(|| 0.0, f64::max)
+            }),
+        }
+    }
+
+    fn drift(&mut self) -> (f64, bool) {
+        let dt = self.params.dt;
+        let planar = self.params.model == Model::Planar;
+        let refs = &self.nlist.reference;
+        let (kin, loads) = (&mut self.kin, &self.loads);
+        let max_pair = |a: (f64, bool), b: (f64, bool)| (a.0.max(b.0), a.1 && b.1);
+        match &self.pool {
+            None => drift_kernel(kin, loads, refs, dt, planar),
+            Some(pool) => pool.install(|| {
+                kin.par_chunks_mut(GRAIN_CHUNK)
+                    .zip(loads.par_chunks(GRAIN_CHUNK))
+                    .zip(refs.par_chunks(GRAIN_CHUNK))
+                    .map(|((k, l), r)| drift_kernel(k, l, r, dt, planar))
+                    .reduce(|| (0.0, true), max_pair)
+            }),
+        }
+    }
+
+    /// One velocity-Verlet step. Errors (naming grains, step and time) on a non-finite state or an overlap
+    /// above `max_overlap`.
+    pub fn step(&mut self) -> Result<()> {
+        let (max_disp_sq, finite) = self.drift();
+        self.step += 1;
+        if !finite {
+            return Err(self.non_finite_error());
+        }
+        if self.nlist.needs_rebuild(max_disp_sq) {
+            self.rebuild();
+        }
+        let c = self.consts(true);
+        let a = self.pair_forces(&c);
+        let b = self.grain_pass(&c, true);
+        if a.max(b) > self.params.max_overlap || !(a.is_finite() && b.is_finite()) {
+            return Err(self.overlap_error());
+        }
+        Ok(())
+    }
+
+    /// `n` steps.
+    pub fn run(&mut self, n: u64) -> Result<()> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    fn non_finite_error(&self) -> Error {
+        let bad: Vec<usize> = self
+            .kin
+            .iter()
+            .enumerate()
+            .filter(|(_, k)| {
+                !(k.x
+                    .iter()
+                    .chain(k.v.iter())
+                    .chain(k.w.iter())
+                    .all(|c| c.is_finite()))
+            })
+            .map(|(i, _)| i)
+            .take(10)
+            .collect();
+        Error::Unstable {
+            step: self.step,
+            time: self.time(),
+            what: format!("non-finite state of grain(s) {bad:?}"),
+        }
+    }
+
+    fn overlap_error(&self) -> Error {
+        let lim = self.params.max_overlap;
+        let mut what = Vec::new();
+        for p in &self.nlist.pairs {
+            if p.overlap > lim || p.overlap.is_nan() {
+                what.push(format!(
+                    "grains {} and {} overlap by {:.4e} d",
+                    p.i, p.j, p.overlap
+                ));
+            }
+        }
+        for (i, s) in self.walls.iter().enumerate() {
+            for w in WALLS {
+                let o = s.overlap[w as usize];
+                if o > lim || o.is_nan() {
+                    what.push(format!("grain {i} overlaps the {} wall by {o:.4e} d", w.name()));
+                }
+            }
+        }
+        what.truncate(10);
+        Error::Unstable {
+            step: self.step,
+            time: self.time(),
+            what: format!("{} (limit {lim} d)", what.join("; ")),
+        }
+    }
+}
+
+/// No pool for one thread: the kernels then run inline, with the same arithmetic per pair and per grain.
+fn make_pool(threads: usize) -> Result<Option<rayon::ThreadPool>> {
+    if threads == 0 {
+        return Err(Error::Parameter {
+            name: "threads".into(),
+            value: "0".into(),
+            allowed: ">= 1".into(),
+        });
+    }
+    if threads == 1 {
+        return Ok(None);
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map(Some)
+        .map_err(|e| Error::Parameter {
+            name: "threads".into(),
+            value: threads.to_string(),
+            allowed: format!("a count the system can start ({e})"),
+        })
+}
+
+fn check_initial(kin: &[Kinematics], cell: &Cell) -> Result<()> {
+    for (i, k) in kin.iter().enumerate() {
+        if !k.x.iter().all(|c| c.is_finite()) {
+            return Err(Error::InitialState(format!(
+                "grain {i} has a non-finite position {:?}",
+                k.x.as_slice()
+            )));
+        }
+        for &w in cell.walls() {
+            let (d, _) = cell.distance(w, &k.x, 0.0);
+            if RADIUS - d > INITIAL_OVERLAP_TOLERANCE {
+                return Err(Error::InitialState(format!(
+                    "grain {i} at ({:.4}, {:.4}, {:.4}) overlaps the {} wall by {:.4e} d (tolerance {INITIAL_OVERLAP_TOLERANCE} d)",
+                    k.x.x,
+                    k.x.y,
+                    k.x.z,
+                    w.name(),
+                    RADIUS - d
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Contact forces of a run of pairs; returns the largest overlap.
+fn pair_kernel(pairs: &mut [PairSlot], kin: &[Kinematics], c: &StepConsts) -> f64 {
+    let mut max_overlap = 0.0f64;
+    for p in pairs {
+        let a = &kin[p.i as usize];
+        let b = &kin[p.j as usize];
+        let d = a.x - b.x;
+        let r2 = d.norm_squared();
+        if r2 >= DIAMETER * DIAMETER {
+            // Not touching: the contact (if any) opened, its history is dropped.
+            if p.overlap > 0.0 {
+                p.history = Vector3::zeros();
+                p.force = Vector3::zeros();
+                p.tangential = Vector3::zeros();
+                p.torque = Vector3::zeros();
+            }
+            p.overlap = 0.0;
+            continue;
+        }
+        let r = r2.sqrt();
+        let normal = d / r;
+        let overlap = DIAMETER - r;
+        let input = ContactInput {
+            normal,
+            overlap,
+            rel_velocity: a.v - b.v,
+            spin: (a.w + b.w) * RADIUS,
+            m_eff: 0.5 * MASS,
+        };
+        let f = c.law.force(&input, &mut p.history, c.dt, c.update_history);
+        p.force = f.normal + f.tangential;
+        p.tangential = f.tangential;
+        p.torque = torque(RADIUS, &normal, &f.tangential);
+        p.overlap = overlap;
+        max_overlap = max_overlap.max(overlap);
+    }
+    max_overlap
+}
+
+/// Per grain: wall contacts, the fixed-order sum of its pair forces, gravity, external force; then the
+/// closing half-kick if `kick`. `offset` is the id of the first grain of the chunk.
+#[allow(clippy::too_many_arguments)]
+fn grain_kernel(
+    offset: usize,
+    kin: &mut [Kinematics],
+    loads: &mut [Loads],
+    walls: &mut [WallSlots],
+    nl: &NeighborList,
+    external: &[Vector3<f64>],
+    c: &StepConsts,
+    kick: bool,
+) -> f64 {
+    let mut max_overlap = 0.0f64;
+    let half = 0.5 * c.dt;
+    let pairs = &nl.pairs;
+    let v_wall = Vector3::new(0.0, 0.0, c.v_cell);
+    for (k, ((g, load), ws)) in kin
+        .iter_mut()
+        .zip(loads.iter_mut())
+        .zip(walls.iter_mut())
+        .enumerate()
+    {
+        let i = offset + k;
+        let mut f = Vector3::new(0.0, 0.0, -MASS * c.gravity);
+        if let Some(e) = external.get(i) {
+            f += e;
+        }
+        let mut t = Vector3::zeros();
+        for p in &pairs[nl.row_start[i] as usize..nl.row_start[i + 1] as usize] {
+            f += p.force;
+            t += p.torque;
+        }
+        for &q in &nl.rev_pairs[nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize] {
+            let p = &pairs[q as usize];
+            f -= p.force;
+            t += p.torque;
+        }
+        for &w in c.cell.walls() {
+            let s = w as usize;
+            let (dist, normal) = c.cell.distance(w, &g.x, c.z_cell);
+            let overlap = RADIUS - dist;
+            if overlap > 0.0 {
+                let input = ContactInput {
+                    normal,
+                    overlap,
+                    rel_velocity: g.v - v_wall,
+                    spin: g.w * RADIUS,
+                    m_eff: MASS, // the wall's mass is infinite (LAMMPS fix wall/gran: meff = m_i)
+                };
+                let cf = c.law.force(&input, &mut ws.history[s], c.dt, c.update_history);
+                let total = cf.normal + cf.tangential;
+                ws.force[s] = total;
+                ws.tangential[s] = cf.tangential;
+                ws.overlap[s] = overlap;
+                f += total;
+                t += torque(RADIUS, &normal, &cf.tangential);
+                max_overlap = max_overlap.max(overlap);
+            } else if ws.overlap[s] > 0.0 {
+                ws.history[s] = Vector3::zeros();
+                ws.force[s] = Vector3::zeros();
+                ws.tangential[s] = Vector3::zeros();
+                ws.overlap[s] = 0.0;
+            }
+        }
+        load.f = f;
+        load.t = t;
+        if kick {
+            g.v += f * (half / MASS);
+            g.w += t * (half / INERTIA);
+            if c.planar {
+                g.v.y = 0.0;
+                g.w.x = 0.0;
+                g.w.z = 0.0;
+            }
+        }
+    }
+    max_overlap
+}
+
+/// Opening half-kick and drift; returns the largest squared displacement since the last list build and
+/// whether the state stayed finite.
+fn drift_kernel(
+    kin: &mut [Kinematics],
+    loads: &[Loads],
+    reference: &[Vector3<f64>],
+    dt: f64,
+    planar: bool,
+) -> (f64, bool) {
+    let half = 0.5 * dt;
+    let mut max_sq = 0.0f64;
+    let mut finite = true;
+    for ((g, l), r) in kin.iter_mut().zip(loads).zip(reference) {
+        g.v += l.f * (half / MASS);
+        g.w += l.t * (half / INERTIA);
+        if planar {
+            g.v.y = 0.0;
+            g.w.x = 0.0;
+            g.w.z = 0.0;
+        }
+        g.x += g.v * dt;
+        let d2 = (g.x - r).norm_squared();
+        // NaN fails every comparison: `d2 <= f64::MAX` is false for NaN and infinity.
+        finite &= d2 <= f64::MAX && g.w.norm_squared() <= f64::MAX;
+        max_sq = max_sq.max(d2);
+    }
+    (max_sq, finite)
+}

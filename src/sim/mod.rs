@@ -1,0 +1,13 @@
+//! The discrete-element engine of the tapped quasi-2D cell (DESIGN §1, the paper's Sec. II).
+
+pub mod cell;
+pub mod contact;
+pub mod engine;
+pub mod neighbor;
+pub mod pack;
+pub mod params;
+pub mod reference;
+
+pub use cell::{Drive, Wall};
+pub use engine::{ContactRecord, Engine, Kinematics, KineticEnergy};
+pub use params::{Model, Params};

@@ -1,0 +1,176 @@
+//! Initial conditions: random sequential addition of grains in a dilute column above the base, and the
+//! settling loop with the static criterion (DESIGN §1, "Static configuration").
+
+use nalgebra::Vector3;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::engine::{Engine, KineticEnergy};
+use super::params::{DIAMETER, MASS, Model, Params, RADIUS};
+use crate::error::{Error, Result};
+
+/// Projected area fraction of the dilute column the grains are dropped from.
+pub const DEFAULT_AREA_FRACTION: f64 = 0.30;
+
+/// N non-overlapping grain centres placed uniformly at random (seeded, ChaCha8) in a column above the base:
+/// x ∈ [0.55, L − 0.55], z from 0.6 up to the height that gives projected area fraction `area_fraction`;
+/// y ∈ [0.5, 0.6] in the quasi-2D cell (off the front/back walls), thickness/2 in the planar model.
+/// Overlap is tested on the x–z projection (distance ≥ d), so the 3D distance is ≥ d too.
+pub fn random_column(params: &Params, n: usize, seed: u64, area_fraction: f64) -> Result<Vec<Vector3<f64>>> {
+    if !(area_fraction > 0.0 && area_fraction <= 0.5) {
+        return Err(Error::Parameter {
+            name: "area_fraction".into(),
+            value: area_fraction.to_string(),
+            allowed: "(0, 0.5]".into(),
+        });
+    }
+    let (xlo, xhi) = (RADIUS + 0.05, params.width - RADIUS - 0.05);
+    if xhi <= xlo {
+        return Err(Error::Parameter {
+            name: "width".into(),
+            value: params.width.to_string(),
+            allowed: ">= 2 d".into(),
+        });
+    }
+    let zlo = RADIUS + 0.1;
+    let height = n as f64 * std::f64::consts::FRAC_PI_4 / (area_fraction * (xhi - xlo));
+    let zhi = zlo + height;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    // Hash-free grid of unit bins over the column for the overlap test.
+    let nx = (params.width / DIAMETER).ceil() as usize + 1;
+    let nz = (height / DIAMETER).ceil() as usize + 2;
+    let mut bins: Vec<Vec<usize>> = vec![Vec::new(); nx * nz];
+    let mut out: Vec<Vector3<f64>> = Vec::with_capacity(n);
+    let mut tries = 0usize;
+    while out.len() < n {
+        tries += 1;
+        if tries > 200 * n + 1000 {
+            return Err(Error::Parameter {
+                name: "area_fraction".into(),
+                value: area_fraction.to_string(),
+                allowed: "a lower value: random placement failed".into(),
+            });
+        }
+        let x = rng.random_range(xlo..xhi);
+        let z = rng.random_range(zlo..zhi);
+        let (bx, bz) = ((x / DIAMETER) as usize, ((z - zlo) / DIAMETER) as usize);
+        let mut ok = true;
+        'scan: for jz in bz.saturating_sub(1)..=(bz + 1).min(nz - 1) {
+            for jx in bx.saturating_sub(1)..=(bx + 1).min(nx - 1) {
+                for &k in &bins[jz * nx + jx] {
+                    let p: &Vector3<f64> = &out[k];
+                    if (p.x - x).powi(2) + (p.z - z).powi(2) < DIAMETER * DIAMETER {
+                        ok = false;
+                        break 'scan;
+                    }
+                }
+            }
+        }
+        if ok {
+            let y = match params.model {
+                Model::Quasi2d => rng.random_range(0.5..0.6) * params.thickness / 1.1,
+                Model::Planar => 0.5 * params.thickness,
+            };
+            bins[bz * nx + bx].push(out.len());
+            out.push(Vector3::new(x, y, z));
+        }
+    }
+    Ok(out)
+}
+
+/// The static criterion: when it is checked and what must hold.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StaticCriterion {
+    /// Threshold on the mean kinetic energy per grain [m g d] (paper: 1e-6).
+    pub ke_threshold: f64,
+    /// Whether rotational kinetic energy counts (DESIGN: translational plus rotational).
+    pub include_rotation: bool,
+    /// Steps between checks.
+    pub check_every: u64,
+    /// Consecutive passing checks required (2 with `check_every` = 100: the state must hold 100 steps later,
+    /// as the 200-step re-check of the LAMMPS reference input).
+    pub confirmations: u32,
+    /// Minimum fraction of the bed's weight the walls must carry: at the apex of a flight nothing touches
+    /// the base, so a stop there is impossible whatever the kinetic energy.
+    pub min_support: f64,
+}
+
+impl Default for StaticCriterion {
+    fn default() -> Self {
+        StaticCriterion {
+            ke_threshold: 1e-6,
+            include_rotation: true,
+            check_every: 100,
+            confirmations: 2,
+            min_support: 0.9,
+        }
+    }
+}
+
+impl StaticCriterion {
+    /// Whether the engine's current state passes one check: cell at rest, kinetic energy below the
+    /// threshold and the weight carried by the walls.
+    pub fn holds(&self, engine: &Engine) -> bool {
+        let ke = engine.kinetic_energy();
+        self.energy(&ke) < self.ke_threshold
+            && self.support(engine) >= self.min_support
+            && engine.drive().finished(engine.step_index())
+    }
+
+    /// The kinetic energy the criterion compares.
+    pub fn energy(&self, ke: &KineticEnergy) -> f64 {
+        if self.include_rotation {
+            ke.total()
+        } else {
+            ke.translational
+        }
+    }
+
+    /// Fraction of the bed's weight carried by the walls (base normal force plus the walls' vertical friction).
+    pub fn support(&self, engine: &Engine) -> f64 {
+        let loads = engine.wall_loads();
+        let weight = engine.len() as f64 * MASS * engine.params().gravity;
+        loads.iter().map(|f| f.z).sum::<f64>() / weight
+    }
+}
+
+/// How a settle ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SettleOutcome {
+    /// Steps taken.
+    pub steps: u64,
+    /// Whether the criterion was met (false: the step cap was hit).
+    pub reached: bool,
+}
+
+/// Integrates until `criterion` holds at `confirmations` consecutive checks, or `max_steps` are taken.
+/// `observe` is called at every check (e.g. for the flight's maximum height or a progress line).
+pub fn settle(
+    engine: &mut Engine,
+    criterion: &StaticCriterion,
+    max_steps: u64,
+    mut observe: impl FnMut(&Engine),
+) -> Result<SettleOutcome> {
+    let every = criterion.check_every.max(1);
+    let mut passed = 0u32;
+    let mut steps = 0u64;
+    while steps < max_steps {
+        let chunk = every.min(max_steps - steps);
+        engine.run(chunk)?;
+        steps += chunk;
+        observe(engine);
+        if criterion.holds(engine) {
+            passed += 1;
+            if passed >= criterion.confirmations.max(1) {
+                return Ok(SettleOutcome { steps, reached: true });
+            }
+        } else {
+            passed = 0;
+        }
+    }
+    Ok(SettleOutcome {
+        steps,
+        reached: false,
+    })
+}
