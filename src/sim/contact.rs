@@ -88,11 +88,12 @@ impl ContactLaw {
         }
         let damping = vt * (c.m_eff * self.gamma_t);
         let mut ft = -(xi * self.kt + damping);
-        let ft_mag = ft.norm();
         let cap = self.mu * fn_scalar.abs();
-        if ft_mag > cap {
+        let ft_sq = ft.norm_squared();
+        // Squares first: a sticking contact (the common case at rest) needs no square root.
+        if ft_sq > cap * cap {
             // Sliding: scale F_t to the Coulomb cap and make ξ consistent with it.
-            let scale = cap / ft_mag;
+            let scale = cap / ft_sq.sqrt();
             ft *= scale;
             if self.kt > 0.0 {
                 xi = -(ft + damping) / self.kt;
@@ -106,6 +107,19 @@ impl ContactLaw {
             tangential: ft,
         }
     }
+}
+
+/// Unit normal (from j to i) and overlap of two grains of diameter `diameter` with centres `xi`, `xj`, or
+/// `None` when they do not touch. The one place this geometry is computed (engine and reference).
+#[inline(always)]
+pub fn pair_geometry(xi: &Vector3<f64>, xj: &Vector3<f64>, diameter: f64) -> Option<(Vector3<f64>, f64)> {
+    let d = xi - xj;
+    let r2 = d.norm_squared();
+    if r2 >= diameter * diameter {
+        return None;
+    }
+    let r = r2.sqrt();
+    Some((d * (1.0 / r), diameter - r))
 }
 
 /// Torque on a grain of radius `radius` from tangential force `ft` at the contact in direction −`normal`

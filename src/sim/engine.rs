@@ -15,7 +15,7 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use super::cell::{Cell, Drive, N_WALLS, WALLS};
-use super::contact::{ContactInput, ContactLaw, torque};
+use super::contact::{ContactInput, ContactLaw, pair_geometry, torque};
 use super::neighbor::{NeighborList, PairSlot};
 use super::params::{DIAMETER, INERTIA, MASS, Model, Params, RADIUS};
 use crate::error::{Error, Result};
@@ -652,9 +652,7 @@ fn pair_kernel(pairs: &mut [PairSlot], kin: &[Kinematics], c: &StepConsts) -> f6
     for p in pairs {
         let a = &kin[p.i as usize];
         let b = &kin[p.j as usize];
-        let d = a.x - b.x;
-        let r2 = d.norm_squared();
-        if r2 >= DIAMETER * DIAMETER {
+        let Some((normal, overlap)) = pair_geometry(&a.x, &b.x, DIAMETER) else {
             // Not touching: the contact (if any) opened, its history is dropped.
             if p.overlap > 0.0 {
                 p.history = Vector3::zeros();
@@ -664,10 +662,7 @@ fn pair_kernel(pairs: &mut [PairSlot], kin: &[Kinematics], c: &StepConsts) -> f6
             }
             p.overlap = 0.0;
             continue;
-        }
-        let r = r2.sqrt();
-        let normal = d / r;
-        let overlap = DIAMETER - r;
+        };
         let input = ContactInput {
             normal,
             overlap,

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use nalgebra::Vector3;
 
 use super::cell::{Cell, Drive};
-use super::contact::{ContactInput, ContactLaw, torque};
+use super::contact::{ContactInput, ContactLaw, pair_geometry, torque};
 use super::engine::{Engine, Kinematics, Loads};
 use super::params::{DIAMETER, MASS, Model, RADIUS};
 
@@ -47,17 +47,14 @@ pub fn brute_force_loads(
     ];
     for i in 0..n {
         for j in i + 1..n {
-            let d = kin[i].x - kin[j].x;
-            let r = d.norm();
             let key = (i as u32, j as u32);
-            if r >= DIAMETER {
+            let Some((normal, overlap)) = pair_geometry(&kin[i].x, &kin[j].x, DIAMETER) else {
                 pair_history.remove(&key);
                 continue;
-            }
-            let normal = d / r;
+            };
             let input = ContactInput {
                 normal,
-                overlap: DIAMETER - r,
+                overlap,
                 rel_velocity: kin[i].v - kin[j].v,
                 spin: (kin[i].w + kin[j].w) * RADIUS,
                 m_eff: 0.5 * MASS,

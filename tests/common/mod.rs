@@ -1,0 +1,61 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use nalgebra::Vector3;
+use tapas::sim::pack::{DEFAULT_AREA_FRACTION, StaticCriterion, random_column, settle};
+use tapas::sim::{Engine, Model, Params};
+
+/// ω of the paper's 33 Hz tap with d = 1 mm, in reduced units.
+pub fn omega() -> f64 {
+    2.0 * std::f64::consts::PI * 33.0 * (1e-3f64 / 9.81).sqrt()
+}
+
+/// Default parameters with width `width` and model `model`.
+pub fn params(model: Model, width: f64) -> Params {
+    Params {
+        model,
+        width,
+        ..Params::default()
+    }
+}
+
+/// A poured and settled pack; panics if the settle does not reach the criterion within `cap` steps.
+pub fn settled(params: Params, n: usize, seed: u64, cap: u64) -> Engine {
+    let pos = random_column(&params, n, seed, DEFAULT_AREA_FRACTION).unwrap();
+    let mut e = Engine::new(params, &pos, 1).unwrap();
+    let out = settle(&mut e, &StaticCriterion::default(), cap, |_| {}).unwrap();
+    assert!(out.reached, "pack did not settle in {cap} steps");
+    e
+}
+
+/// A poured pack after `steps` steps (not settled).
+pub fn poured(params: Params, n: usize, seed: u64, steps: u64, threads: usize) -> Engine {
+    let pos = random_column(&params, n, seed, DEFAULT_AREA_FRACTION).unwrap();
+    let mut e = Engine::new(params, &pos, threads).unwrap();
+    e.run(steps).unwrap();
+    e
+}
+
+/// Bit patterns of every float of the state, for exact comparisons.
+pub fn state_bits(e: &Engine) -> Vec<u64> {
+    let mut out = Vec::new();
+    for k in e.kinematics() {
+        for v in [k.x, k.v, k.w] {
+            out.extend(v.iter().map(|c| c.to_bits()));
+        }
+    }
+    for p in e.pairs() {
+        out.extend(p.history.iter().map(|c| c.to_bits()));
+    }
+    for w in e.wall_slots() {
+        for h in &w.history {
+            out.extend(h.iter().map(|c| c.to_bits()));
+        }
+    }
+    out
+}
+
+/// A vector from components.
+pub fn v3(x: f64, y: f64, z: f64) -> Vector3<f64> {
+    Vector3::new(x, y, z)
+}
