@@ -5,6 +5,8 @@
 pub mod bench;
 pub mod cli;
 pub mod error;
+pub mod io;
+pub mod run;
 pub mod sim;
 
 pub use error::{Error, Result};

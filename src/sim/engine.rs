@@ -14,7 +14,7 @@
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
-use super::cell::{Cell, Drive, N_WALLS, WALLS};
+use super::cell::{Cell, Drive, N_WALLS, WALLS, Wall};
 use super::contact::{ContactInput, ContactLaw, pair_geometry, torque};
 use super::neighbor::{NeighborList, PairSlot};
 use super::params::{DIAMETER, INERTIA, MASS, Model, Params, RADIUS};
@@ -696,7 +696,6 @@ fn grain_kernel(
     let mut max_overlap = 0.0f64;
     let half = 0.5 * c.dt;
     let pairs = &nl.pairs;
-    let v_wall = Vector3::new(0.0, 0.0, c.v_cell);
     for (k, ((g, load), ws)) in kin
         .iter_mut()
         .zip(loads.iter_mut())
@@ -718,33 +717,17 @@ fn grain_kernel(
             f -= p.force;
             t += p.torque;
         }
-        for &w in c.cell.walls() {
-            let s = w as usize;
-            let (dist, normal) = c.cell.distance(w, &g.x, c.z_cell);
-            let overlap = RADIUS - dist;
-            if overlap > 0.0 {
-                let input = ContactInput {
-                    normal,
-                    overlap,
-                    rel_velocity: g.v - v_wall,
-                    spin: g.w * RADIUS,
-                    m_eff: MASS, // the wall's mass is infinite (LAMMPS fix wall/gran: meff = m_i)
-                };
-                let cf = c.law.force(&input, &mut ws.history[s], c.dt, c.update_history);
-                let total = cf.normal + cf.tangential;
-                ws.force[s] = total;
-                ws.tangential[s] = cf.tangential;
-                ws.overlap[s] = overlap;
-                f += total;
-                t += torque(RADIUS, &normal, &cf.tangential);
-                max_overlap = max_overlap.max(overlap);
-            } else if ws.overlap[s] > 0.0 {
-                ws.history[s] = Vector3::zeros();
-                ws.force[s] = Vector3::zeros();
-                ws.tangential[s] = Vector3::zeros();
-                ws.overlap[s] = 0.0;
-            }
+        // Each wall spelt out with a constant `Wall`, so its normal is a constant after inlining.
+        let mut acc = (f, t, max_overlap);
+        wall_contact(Wall::Base, g, ws, c, &mut acc);
+        wall_contact(Wall::Left, g, ws, c, &mut acc);
+        wall_contact(Wall::Right, g, ws, c, &mut acc);
+        if c.cell.has_front_back {
+            wall_contact(Wall::Front, g, ws, c, &mut acc);
+            wall_contact(Wall::Back, g, ws, c, &mut acc);
         }
+        let (f, t) = (acc.0, acc.1);
+        max_overlap = acc.2;
         load.f = f;
         load.t = t;
         if kick {
@@ -758,6 +741,43 @@ fn grain_kernel(
         }
     }
     max_overlap
+}
+
+/// The contact of grain `g` with wall `w`: adds its force and torque to `acc` = (force, torque, max overlap)
+/// and keeps the wall slot's history; an opened contact drops its history.
+#[inline(always)]
+fn wall_contact(
+    w: Wall,
+    g: &Kinematics,
+    ws: &mut WallSlots,
+    c: &StepConsts,
+    acc: &mut (Vector3<f64>, Vector3<f64>, f64),
+) {
+    let s = w as usize;
+    let (dist, normal) = c.cell.distance(w, &g.x, c.z_cell);
+    let overlap = RADIUS - dist;
+    if overlap > 0.0 {
+        let input = ContactInput {
+            normal,
+            overlap,
+            rel_velocity: g.v - Vector3::new(0.0, 0.0, c.v_cell),
+            spin: g.w * RADIUS,
+            m_eff: MASS, // the wall's mass is infinite (LAMMPS fix wall/gran: meff = m_i)
+        };
+        let cf = c.law.force(&input, &mut ws.history[s], c.dt, c.update_history);
+        let total = cf.normal + cf.tangential;
+        ws.force[s] = total;
+        ws.tangential[s] = cf.tangential;
+        ws.overlap[s] = overlap;
+        acc.0 += total;
+        acc.1 += torque(RADIUS, &normal, &cf.tangential);
+        acc.2 = acc.2.max(overlap);
+    } else if ws.overlap[s] > 0.0 {
+        ws.history[s] = Vector3::zeros();
+        ws.force[s] = Vector3::zeros();
+        ws.tangential[s] = Vector3::zeros();
+        ws.overlap[s] = 0.0;
+    }
 }
 
 /// Opening half-kick and drift; returns the largest squared displacement since the last list build and

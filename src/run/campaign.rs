@@ -1,0 +1,200 @@
+//! `tapas campaign`: sizes × realizations expanded into a hive-partitioned tree
+//! (`L=27.3/h=20/realization=3/`), one realization per worker, finished runs skipped, unfinished ones resumed.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::run::config::RunConfig;
+use crate::run::simulate::{Mode, Progress, RUN_TOML, Summary, is_complete, simulate};
+
+/// One system size: width L and nominal height h; N = ceil(h L), so that int(N/L) = h (paper Sec. III B).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct System {
+    /// Cell width L [d] (non-commensurate with d).
+    pub width: f64,
+    /// Nominal height h = int(N/L).
+    pub height: u32,
+}
+
+impl System {
+    /// Number of grains N = ceil(h L).
+    pub fn n_grains(&self) -> usize {
+        (f64::from(self.height) * self.width).ceil() as usize
+    }
+    /// The hive partition path of realization `r`.
+    pub fn partition(&self, r: u32) -> PathBuf {
+        PathBuf::from(format!("L={}", self.width))
+            .join(format!("h={}", self.height))
+            .join(format!("realization={r}"))
+    }
+}
+
+/// campaign.toml.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CampaignConfig {
+    /// System sizes.
+    pub systems: Vec<System>,
+    /// Realizations per system.
+    pub realizations: u32,
+    /// Seed of realization r is `seed_base + r`.
+    #[serde(default = "default_seed_base")]
+    pub seed_base: u64,
+    /// Template for every run (its `n_grains`, `seed`, `model.width` are set per run).
+    #[serde(default)]
+    pub run: RunConfig,
+}
+
+fn default_seed_base() -> u64 {
+    1
+}
+
+/// One run of a campaign.
+#[derive(Debug, Clone)]
+pub struct Job {
+    /// Directory of the run.
+    pub dir: PathBuf,
+    /// Its configuration.
+    pub config: RunConfig,
+}
+
+impl CampaignConfig {
+    /// Parses campaign.toml; errors name the key.
+    pub fn from_toml(text: &str, origin: &str) -> Result<CampaignConfig> {
+        let c: CampaignConfig = toml::from_str(text).map_err(|e| Error::Format {
+            path: origin.into(),
+            what: e.to_string().trim_end().to_string(),
+        })?;
+        if c.systems.is_empty() {
+            return Err(Error::Parameter {
+                name: "systems".into(),
+                value: "[]".into(),
+                allowed: "at least one".into(),
+            });
+        }
+        if c.realizations == 0 {
+            return Err(Error::Parameter {
+                name: "realizations".into(),
+                value: "0".into(),
+                allowed: ">= 1".into(),
+            });
+        }
+        for job in c.jobs(Path::new(".")) {
+            job.config.validate()?;
+        }
+        Ok(c)
+    }
+
+    /// Every run of the campaign under `root`, system by system.
+    pub fn jobs(&self, root: &Path) -> Vec<Job> {
+        let mut out = Vec::new();
+        for s in &self.systems {
+            for r in 0..self.realizations {
+                let mut config = self.run.clone();
+                config.n_grains = s.n_grains();
+                config.model.width = s.width;
+                config.seed = self.seed_base + u64::from(r);
+                config.threads = 1;
+                out.push(Job {
+                    dir: root.join(s.partition(r)),
+                    config,
+                });
+            }
+        }
+        out
+    }
+}
+
+/// What happened to one run.
+#[derive(Debug, Clone)]
+pub struct JobOutcome {
+    /// The run directory.
+    pub dir: PathBuf,
+    /// "skipped (complete)", "resumed", "new".
+    pub how: &'static str,
+    /// Simulation totals.
+    pub summary: Summary,
+}
+
+/// Runs every job with `workers` realizations at a time; finished runs are skipped, started ones resumed.
+/// `report` receives each tap's progress with the run it belongs to.
+pub fn run_campaign(
+    jobs: &[Job],
+    workers: usize,
+    report: &(dyn Fn(&Path, &Progress) + Sync),
+) -> Result<Vec<JobOutcome>> {
+    let next = Mutex::new(0usize);
+    let results: Mutex<Vec<(usize, Result<JobOutcome>)>> = Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..workers.max(1) {
+            scope.spawn(|| {
+                loop {
+                    let k = {
+                        let mut g = next.lock().unwrap_or_else(|e| e.into_inner());
+                        let k = *g;
+                        *g += 1;
+                        k
+                    };
+                    let Some(job) = jobs.get(k) else { break };
+                    let outcome = run_job(job, report);
+                    let failed = outcome.is_err();
+                    results
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .push((k, outcome));
+                    if failed {
+                        break;
+                    }
+                }
+            });
+        }
+    });
+    let mut results = results.into_inner().unwrap_or_else(|e| e.into_inner());
+    results.sort_by_key(|(k, _)| *k);
+    results.into_iter().map(|(_, r)| r).collect()
+}
+
+fn run_job(job: &Job, report: &(dyn Fn(&Path, &Progress) + Sync)) -> Result<JobOutcome> {
+    let dir = &job.dir;
+    if is_complete(dir) {
+        return Ok(JobOutcome {
+            dir: dir.clone(),
+            how: "skipped (complete)",
+            summary: Summary::default(),
+        });
+    }
+    let started = dir.join(RUN_TOML).is_file();
+    let mode = if started { Mode::Resume } else { Mode::New };
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let summary = simulate(Some(&job.config), dir, mode, |p| report(dir, p))?;
+    Ok(JobOutcome {
+        dir: dir.clone(),
+        how: if started { "resumed" } else { "new" },
+        summary,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn expands_sizes_and_realizations_into_hive_paths() {
+        let c = CampaignConfig::from_toml(
+            "realizations = 2\nseed_base = 10\n[[systems]]\nwidth = 27.3\nheight = 20\n[[systems]]\nwidth = 13.3\nheight = 10\n",
+            "campaign.toml",
+        )
+        .unwrap();
+        let jobs = c.jobs(Path::new("out"));
+        assert_eq!(jobs.len(), 4);
+        assert_eq!(jobs[1].dir, PathBuf::from("out/L=27.3/h=20/realization=1"));
+        assert_eq!(jobs[1].config.n_grains, 546);
+        assert_eq!(jobs[1].config.seed, 11);
+        assert_eq!(jobs[2].config.n_grains, 133);
+        assert_eq!(jobs[2].config.nominal_height(), 10);
+    }
+}

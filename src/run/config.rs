@@ -1,0 +1,256 @@
+//! run.toml: the parameters of one realization (model, system size, tap ramp, static criterion, seed),
+//! parsed strictly (unknown keys are errors) and validated with errors that name the key.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::sim::Params;
+use crate::sim::pack::StaticCriterion;
+
+/// The tap protocol: a descending ramp of Γ, K taps at each (paper Sec. III A).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TapConfig {
+    /// Γ values, strictly decreasing.
+    pub gammas: Vec<f64>,
+    /// Taps per Γ (paper: 200).
+    pub taps_per_gamma: u32,
+    /// Tap frequency [Hz] (paper: 33).
+    pub frequency_hz: f64,
+    /// Physical grain diameter [m], which sets the time unit sqrt(d/g) (not given in the paper: 1 mm).
+    pub d_phys: f64,
+    /// Cap on the steps of a settle after a tap; a tap hitting it is flagged, not kept silently as static.
+    pub max_settle_steps: u64,
+}
+
+impl Default for TapConfig {
+    fn default() -> Self {
+        TapConfig {
+            gammas: vec![20.0, 15.0, 10.0, 7.0, 5.0],
+            taps_per_gamma: 200,
+            frequency_hz: 33.0,
+            d_phys: 1e-3,
+            max_settle_steps: 3_000_000,
+        }
+    }
+}
+
+impl TapConfig {
+    /// ω in reduced units: 2π f sqrt(d_phys/g).
+    pub fn omega(&self) -> f64 {
+        2.0 * std::f64::consts::PI * self.frequency_hz * (self.d_phys / 9.81).sqrt()
+    }
+    /// Tap amplitude A = Γ g/ω² [d].
+    pub fn amplitude(&self, gamma: f64) -> f64 {
+        let w = self.omega();
+        gamma / (w * w)
+    }
+}
+
+/// Preparation of the initial pack.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PrepareConfig {
+    /// Projected area fraction of the dilute random column.
+    pub area_fraction: f64,
+    /// Cap on the settling steps of the poured column.
+    pub max_settle_steps: u64,
+}
+
+impl Default for PrepareConfig {
+    fn default() -> Self {
+        PrepareConfig {
+            area_fraction: crate::sim::pack::DEFAULT_AREA_FRACTION,
+            max_settle_steps: 3_000_000,
+        }
+    }
+}
+
+/// Everything one realization needs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    /// Number of grains N.
+    pub n_grains: usize,
+    /// Seed of the initial placement (realizations differ only by it).
+    pub seed: u64,
+    /// Worker threads of the force loop (results do not depend on it).
+    pub threads: usize,
+    /// Model and contact parameters.
+    pub model: Params,
+    /// Tap ramp.
+    pub tap: TapConfig,
+    /// Static criterion.
+    #[serde(rename = "static")]
+    pub static_criterion: StaticCriterion,
+    /// Preparation.
+    pub prepare: PrepareConfig,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        RunConfig {
+            n_grains: 546,
+            seed: 1,
+            threads: 1,
+            model: Params::default(),
+            tap: TapConfig::default(),
+            static_criterion: StaticCriterion::default(),
+            prepare: PrepareConfig::default(),
+        }
+    }
+}
+
+fn bad(name: &str, value: impl ToString, allowed: &str) -> Error {
+    Error::Parameter {
+        name: name.into(),
+        value: value.to_string(),
+        allowed: allowed.into(),
+    }
+}
+
+impl RunConfig {
+    /// Parses TOML text; `origin` names the source in errors. Unknown keys are errors naming the key.
+    pub fn from_toml(text: &str, origin: &str) -> Result<RunConfig> {
+        let cfg: RunConfig = toml::from_str(text).map_err(|e| Error::Format {
+            path: origin.into(),
+            what: e.to_string().trim_end().to_string(),
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// The resolved configuration as TOML (every key, defaults included).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    /// Nominal height h = int(N/L) (paper Sec. III B).
+    pub fn nominal_height(&self) -> u32 {
+        (self.n_grains as f64 / self.model.width).floor() as u32
+    }
+
+    /// Checks ranges; errors name the key as written in run.toml.
+    pub fn validate(&self) -> Result<()> {
+        self.model.validate().map_err(|e| match e {
+            Error::Parameter { name, value, allowed } => Error::Parameter {
+                name: format!("model.{name}"),
+                value,
+                allowed,
+            },
+            other => other,
+        })?;
+        if self.n_grains == 0 {
+            return Err(bad("n_grains", 0, ">= 1"));
+        }
+        if self.threads == 0 {
+            return Err(bad("threads", 0, ">= 1"));
+        }
+        let t = &self.tap;
+        if t.gammas.is_empty() {
+            return Err(bad("tap.gammas", "[]", "at least one Γ value"));
+        }
+        for (k, g) in t.gammas.iter().enumerate() {
+            if !(g.is_finite() && *g > 0.0) {
+                return Err(bad(&format!("tap.gammas[{k}]"), g, "a finite Γ > 0"));
+            }
+            if k > 0 && *g >= t.gammas[k - 1] {
+                return Err(bad(
+                    &format!("tap.gammas[{k}]"),
+                    g,
+                    &format!("< {} (a descending ramp)", t.gammas[k - 1]),
+                ));
+            }
+        }
+        if t.taps_per_gamma == 0 {
+            return Err(bad("tap.taps_per_gamma", 0, ">= 1"));
+        }
+        if !(t.frequency_hz.is_finite() && t.frequency_hz > 0.0) {
+            return Err(bad("tap.frequency_hz", t.frequency_hz, "> 0"));
+        }
+        if !(t.d_phys.is_finite() && t.d_phys > 0.0) {
+            return Err(bad("tap.d_phys", t.d_phys, "> 0 (metres)"));
+        }
+        if t.max_settle_steps == 0 {
+            return Err(bad("tap.max_settle_steps", 0, ">= 1"));
+        }
+        let s = &self.static_criterion;
+        if !(s.ke_threshold.is_finite() && s.ke_threshold > 0.0) {
+            return Err(bad("static.ke_threshold", s.ke_threshold, "> 0"));
+        }
+        if s.check_every == 0 {
+            return Err(bad("static.check_every", 0, ">= 1"));
+        }
+        if !(0.0..=1.0).contains(&s.min_support) {
+            return Err(bad("static.min_support", s.min_support, "[0, 1]"));
+        }
+        let p = &self.prepare;
+        if !(p.area_fraction > 0.0 && p.area_fraction <= 0.5) {
+            return Err(bad("prepare.area_fraction", p.area_fraction, "(0, 0.5]"));
+        }
+        Ok(())
+    }
+
+    /// Total taps stored by a finished run, the prepared pack included.
+    pub fn total_taps(&self) -> u32 {
+        1 + self.tap.gammas.len() as u32 * self.tap.taps_per_gamma
+    }
+}
+
+/// A commented default run.toml for `tapas init-config`.
+pub fn commented_default() -> String {
+    let d = RunConfig::default();
+    let body = d.to_toml();
+    format!(
+        "# tapas run configuration: one realization of the tap ramp (reduced units m = g = d = 1).\n\
+         # n_grains: N; seed: initial placement; threads: force-loop threads (results do not depend on it).\n\
+         # [model]: cell and contact law (paper Sec. II; model = \"quasi2d\" or \"planar\").\n\
+         # [tap]: descending Γ ramp, taps per Γ, tap frequency [Hz], physical diameter d_phys [m] (sets ω),\n\
+         #        step cap of a settle (a tap hitting it is flagged in taps.parquet).\n\
+         # [static]: static criterion (mean KE per grain < ke_threshold at `confirmations` checks\n\
+         #        `check_every` steps apart, with the walls carrying >= min_support of the weight).\n\
+         # [prepare]: dilute random column and its settle cap.\n\n{body}"
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_round_trip_and_reproduce_the_paper_omega() {
+        let d = RunConfig::default();
+        let back = RunConfig::from_toml(&commented_default(), "default").unwrap();
+        assert_eq!(back, d);
+        assert!((d.tap.omega() - 2.0934).abs() < 1e-4);
+        assert!((d.tap.amplitude(1.0) - 0.22818).abs() < 1e-5);
+        assert_eq!(d.nominal_height(), 20);
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let e = RunConfig::from_toml("n_grains = 10\nseeed = 3\n", "run.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("run.toml: TOML parse error at line 2, column 1"), "{e}");
+        assert!(e.contains("unknown field `seeed`"), "{e}");
+        let e = RunConfig::from_toml("[tap]\ngammas = [5.0, 10.0]\n", "run.toml")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "parameter `tap.gammas[1]` = 10 is invalid: allowed < 5 (a descending ramp)"
+        );
+        let e = RunConfig::from_toml("[model]\nmu = -1.0\n", "run.toml")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "parameter `model.mu` = -1 is invalid: allowed a finite number >= 0"
+        );
+        let e = RunConfig::from_toml("[model]\nwidht = 3.0\n", "run.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown field `widht`"), "{e}");
+    }
+}

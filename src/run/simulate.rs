@@ -1,0 +1,421 @@
+//! `tapas simulate`: one realization — pour and settle (tap 0, Γ = 0), then the descending Γ ramp with K
+//! taps per Γ (paper Sec. III A) — writing every static configuration and contact list.
+//!
+//! Each tap ends with three Parquet parts in `RUN_DIR/parts/` (taps, configs, contacts, each written to a
+//! temporary name and renamed) and then a checkpoint; so after a crash the run resumes from the last
+//! checkpoint, rewrites (identically) any part past it, and loses nothing. When the ramp is done the parts are
+//! merged into `configs.parquet`, `contacts.parquet` and, last, `taps.parquet`, whose presence marks a
+//! complete run.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::error::{Error, Result};
+use crate::io::parquet::{merge_parts, write_table};
+use crate::io::schema::{
+    self, CONFIGS_FILE, CONTACTS_FILE, ContactRow, TAPS_FILE, TapRow, configs_batch, contacts_batch,
+    taps_batch,
+};
+use crate::run::checkpoint::{self, Checkpoint, Position};
+use crate::run::config::RunConfig;
+use crate::run::{atomic_write, tmp_path};
+use crate::sim::Engine;
+use crate::sim::pack::{random_column, settle};
+
+/// Name of the resolved configuration in a run directory.
+pub const RUN_TOML: &str = "run.toml";
+/// Name of the checkpoint file.
+pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
+/// Directory of per-tap parts while a run is in progress.
+pub const PARTS_DIR: &str = "parts";
+/// Rows per row group of the merged configs/contacts files: ~64 configurations of N = 546.
+const ROWS_PER_GROUP: usize = 1 << 15;
+/// Steps between centre-of-mass samples during the cycle (for the flight's maximum height).
+const ZCM_SAMPLE_EVERY: u64 = 10;
+
+/// What the driver reports after each tap.
+#[derive(Debug, Clone)]
+pub struct Progress {
+    /// The tap just stored.
+    pub row: TapRow,
+    /// Taps stored so far.
+    pub done: u32,
+    /// Taps of the whole run.
+    pub total: u32,
+    /// Wall seconds of this tap.
+    pub seconds: f64,
+}
+
+/// Totals of a `simulate` call.
+#[derive(Debug, Clone, Default)]
+pub struct Summary {
+    /// Taps simulated by this call (not counting those restored from a checkpoint).
+    pub taps: u32,
+    /// Engine steps of this call.
+    pub steps: u64,
+    /// Taps that hit the settle cap (flagged in taps.parquet).
+    pub capped: u32,
+    /// Wall seconds simulating.
+    pub sim_seconds: f64,
+    /// Wall seconds writing parts, checkpoints and the merged files.
+    pub write_seconds: f64,
+    /// Whether the run was already complete.
+    pub already_complete: bool,
+}
+
+/// How to open the run directory.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// A new run: the directory must be absent or empty.
+    New,
+    /// A new run replacing whatever tapas output the directory holds.
+    Force,
+    /// Continue the run in the directory from its checkpoint (its run.toml is authoritative).
+    Resume,
+}
+
+/// The Parquet key–value metadata every file of a run carries.
+fn metadata(cfg: &RunConfig, table: &str) -> Vec<(String, String)> {
+    vec![
+        ("tapas.table".into(), table.into()),
+        ("tapas.run".into(), serde_json::to_string(cfg).unwrap_or_default()),
+    ]
+}
+
+fn part(dir: &Path, table: &str, tap: u32) -> PathBuf {
+    dir.join(PARTS_DIR).join(format!("{table}-{tap:06}.parquet"))
+}
+
+/// Whether `dir` holds a complete run.
+pub fn is_complete(dir: &Path) -> bool {
+    dir.join(TAPS_FILE).is_file()
+}
+
+/// Reads the resolved configuration of a run directory.
+pub fn read_run_config(dir: &Path) -> Result<RunConfig> {
+    let path = dir.join(RUN_TOML);
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+    let body: String = text
+        .lines()
+        .filter(|l| !l.starts_with("tapas_version"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    RunConfig::from_toml(&body, &path.display().to_string())
+}
+
+fn prepare_dir(dir: &Path, cfg: &RunConfig, mode: Mode) -> Result<()> {
+    let nonempty = std::fs::read_dir(dir)
+        .map(|mut d| d.next().is_some())
+        .unwrap_or(false);
+    match mode {
+        Mode::New if nonempty => {
+            return Err(Error::Parameter {
+                name: "--out".into(),
+                value: dir.display().to_string(),
+                allowed:
+                    "an absent or empty directory (use --resume to continue a run, --force to replace it)"
+                        .into(),
+            });
+        }
+        Mode::Force => {
+            for name in [RUN_TOML, CHECKPOINT_FILE, TAPS_FILE, CONFIGS_FILE, CONTACTS_FILE] {
+                let p = dir.join(name);
+                if p.exists() {
+                    std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
+                }
+            }
+            let parts = dir.join(PARTS_DIR);
+            if parts.exists() {
+                std::fs::remove_dir_all(&parts).map_err(|e| Error::io(&parts, e))?;
+            }
+        }
+        _ => {}
+    }
+    let parts = dir.join(PARTS_DIR);
+    std::fs::create_dir_all(&parts).map_err(|e| Error::io(&parts, e))?;
+    let text = format!(
+        "tapas_version = \"{}\"\n{}",
+        env!("CARGO_PKG_VERSION"),
+        cfg.to_toml()
+    );
+    atomic_write(&dir.join(RUN_TOML), text.as_bytes())
+}
+
+/// Runs (or resumes) one realization into `dir`. `config` is ignored when resuming.
+pub fn simulate(
+    config: Option<&RunConfig>,
+    dir: &Path,
+    mode: Mode,
+    mut report: impl FnMut(&Progress),
+) -> Result<Summary> {
+    let cfg = match (mode, config) {
+        (Mode::Resume, _) => read_run_config(dir)?,
+        (_, Some(c)) => {
+            c.validate()?;
+            prepare_dir(dir, c, mode)?;
+            c.clone()
+        }
+        (_, None) => {
+            return Err(Error::Parameter {
+                name: "--config".into(),
+                value: "none".into(),
+                allowed: "a run.toml".into(),
+            });
+        }
+    };
+    let mut summary = Summary::default();
+    if mode == Mode::Resume && is_complete(dir) {
+        summary.already_complete = true;
+        return Ok(summary);
+    }
+    let parts = dir.join(PARTS_DIR);
+    std::fs::create_dir_all(&parts).map_err(|e| Error::io(&parts, e))?;
+    let ck_path = dir.join(CHECKPOINT_FILE);
+    let (mut engine, mut pos) = if mode == Mode::Resume && ck_path.is_file() {
+        let ck = checkpoint::load(&ck_path)?;
+        let engine = Engine::from_snapshot(cfg.model.clone(), &ck.snapshot, cfg.threads).map_err(|e| {
+            Error::Format {
+                path: ck_path.clone(),
+                what: e.to_string(),
+            }
+        })?;
+        (engine, ck.position)
+    } else {
+        let t0 = Instant::now();
+        let pos = random_column(&cfg.model, cfg.n_grains, cfg.seed, cfg.prepare.area_fraction)?;
+        let mut engine = Engine::new(cfg.model.clone(), &pos, cfg.threads)?;
+        let start = engine.step_index();
+        let out = settle(
+            &mut engine,
+            &cfg.static_criterion,
+            cfg.prepare.max_settle_steps,
+            |_| {},
+        )?;
+        let row = tap_row(
+            &engine,
+            0,
+            0,
+            0,
+            0.0,
+            0.0,
+            cfg.tap.omega(),
+            0,
+            engine.step_index() - start,
+            out.reached,
+            f64::NAN,
+        );
+        summary.sim_seconds += t0.elapsed().as_secs_f64();
+        summary.steps += out.steps;
+        let next = Position {
+            taps_done: 1,
+            gamma_index: 0,
+            tap_in_gamma: 0,
+        };
+        store(dir, &cfg, &engine, &row, next, &mut summary)?;
+        summary.taps += 1;
+        summary.capped += u32::from(!out.reached);
+        report(&Progress {
+            row,
+            done: 1,
+            total: cfg.total_taps(),
+            seconds: t0.elapsed().as_secs_f64(),
+        });
+        (engine, next)
+    };
+    let k_max = cfg.tap.taps_per_gamma;
+    while (pos.gamma_index as usize) < cfg.tap.gammas.len() {
+        let t0 = Instant::now();
+        let gamma = cfg.tap.gammas[pos.gamma_index as usize];
+        let row = run_tap(&mut engine, &cfg, gamma, pos)?;
+        summary.sim_seconds += t0.elapsed().as_secs_f64();
+        summary.steps += row.cycle_steps + row.settle_steps;
+        let mut next = Position {
+            taps_done: pos.taps_done + 1,
+            ..pos
+        };
+        next.tap_in_gamma += 1;
+        if next.tap_in_gamma == k_max {
+            next.tap_in_gamma = 0;
+            next.gamma_index += 1;
+        }
+        store(dir, &cfg, &engine, &row, next, &mut summary)?;
+        summary.taps += 1;
+        summary.capped += u32::from(!row.reached_static);
+        report(&Progress {
+            row,
+            done: next.taps_done,
+            total: cfg.total_taps(),
+            seconds: t0.elapsed().as_secs_f64(),
+        });
+        pos = next;
+    }
+    let t0 = Instant::now();
+    finish(dir, &cfg)?;
+    summary.write_seconds += t0.elapsed().as_secs_f64();
+    Ok(summary)
+}
+
+/// One tap: a cycle of the cell, then settle to the static criterion (or the cap).
+fn run_tap(engine: &mut Engine, cfg: &RunConfig, gamma: f64, pos: Position) -> Result<TapRow> {
+    let omega = cfg.tap.omega();
+    let amplitude = cfg.tap.amplitude(gamma);
+    let start = engine.step_index();
+    engine.start_tap(amplitude, omega);
+    let mut zcm_max = engine.center_of_mass_z();
+    let cycle_end = match engine.drive() {
+        crate::sim::Drive::Tap {
+            start_step,
+            cycle_steps,
+            ..
+        } => start_step + cycle_steps,
+        crate::sim::Drive::Rest => start,
+    };
+    while engine.step_index() < cycle_end {
+        engine.run(ZCM_SAMPLE_EVERY.min(cycle_end - engine.step_index()))?;
+        zcm_max = zcm_max.max(engine.center_of_mass_z());
+    }
+    let cycle_steps = engine.step_index() - start;
+    let settle_start = engine.step_index();
+    let out = settle(engine, &cfg.static_criterion, cfg.tap.max_settle_steps, |e| {
+        zcm_max = zcm_max.max(e.center_of_mass_z());
+    })?;
+    engine.stop_drive();
+    Ok(tap_row(
+        engine,
+        pos.taps_done,
+        pos.gamma_index,
+        pos.tap_in_gamma,
+        gamma,
+        amplitude,
+        omega,
+        cycle_steps,
+        engine.step_index() - settle_start,
+        out.reached,
+        zcm_max,
+    ))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn tap_row(
+    engine: &Engine,
+    tap: u32,
+    gamma_index: u32,
+    tap_in_gamma: u32,
+    gamma: f64,
+    amplitude: f64,
+    omega: f64,
+    cycle_steps: u64,
+    settle_steps: u64,
+    reached_static: bool,
+    zcm_max: f64,
+) -> TapRow {
+    let ke = engine.kinetic_energy();
+    let zcm_rest = engine.center_of_mass_z();
+    TapRow {
+        tap,
+        gamma_index,
+        tap_in_gamma,
+        gamma,
+        amplitude,
+        omega,
+        cycle_steps,
+        settle_steps,
+        reached_static,
+        ke_trans: ke.translational,
+        ke_rot: ke.rotational,
+        zcm_rest,
+        // The prepared pack had no flight: its maximum is its rest height.
+        zcm_max: if zcm_max.is_nan() {
+            zcm_rest
+        } else {
+            zcm_max.max(zcm_rest)
+        },
+        z_base_max: amplitude,
+    }
+}
+
+/// Writes the parts of one stored tap, then the checkpoint that points past it.
+fn store(
+    dir: &Path,
+    cfg: &RunConfig,
+    engine: &Engine,
+    row: &TapRow,
+    next: Position,
+    s: &mut Summary,
+) -> Result<()> {
+    let t0 = Instant::now();
+    let tap = row.tap;
+    let xyz: Vec<[f64; 3]> = engine
+        .kinematics()
+        .iter()
+        .map(|k| [k.x.x, k.x.y, k.x.z])
+        .collect();
+    let contacts: Vec<ContactRow> = engine
+        .contacts()
+        .iter()
+        .map(|c| ContactRow {
+            i: c.i,
+            j: c.j,
+            point: [c.point.x, c.point.y, c.point.z],
+            normal: [c.normal.x, c.normal.y, c.normal.z],
+            tangential: [c.tangential.x, c.tangential.y, c.tangential.z],
+            overlap: c.overlap,
+        })
+        .collect();
+    write_table(
+        &part(dir, "configs", tap),
+        schema::configs_schema(),
+        &metadata(cfg, "configs"),
+        &[configs_batch(tap, &xyz)],
+    )?;
+    write_table(
+        &part(dir, "contacts", tap),
+        schema::contacts_schema(),
+        &metadata(cfg, "contacts"),
+        &[contacts_batch(tap, &contacts)],
+    )?;
+    write_table(
+        &part(dir, "taps", tap),
+        schema::taps_schema(),
+        &metadata(cfg, "taps"),
+        &[taps_batch(std::slice::from_ref(row))],
+    )?;
+    checkpoint::save(
+        &dir.join(CHECKPOINT_FILE),
+        &Checkpoint {
+            position: next,
+            snapshot: engine.snapshot(),
+        },
+    )?;
+    s.write_seconds += t0.elapsed().as_secs_f64();
+    Ok(())
+}
+
+/// Merges the parts into the three run files (taps last: it marks completion) and removes the parts.
+fn finish(dir: &Path, cfg: &RunConfig) -> Result<()> {
+    let total = cfg.total_taps();
+    for (table, file, schema_ref) in [
+        ("configs", CONFIGS_FILE, schema::configs_schema()),
+        ("contacts", CONTACTS_FILE, schema::contacts_schema()),
+        ("taps", TAPS_FILE, schema::taps_schema()),
+    ] {
+        let parts: Vec<PathBuf> = (0..total).map(|t| part(dir, table, t)).collect();
+        if let Some(missing) = parts.iter().find(|p| !p.is_file()) {
+            return Err(Error::Format {
+                path: missing.clone(),
+                what: "part missing: the run is incomplete (resume it with `tapas simulate --resume`)".into(),
+            });
+        }
+        let _ = std::fs::remove_file(tmp_path(&dir.join(file)));
+        merge_parts(
+            &parts,
+            &dir.join(file),
+            schema_ref,
+            &metadata(cfg, table),
+            ROWS_PER_GROUP,
+        )?;
+    }
+    let parts = dir.join(PARTS_DIR);
+    std::fs::remove_dir_all(&parts).map_err(|e| Error::io(&parts, e))?;
+    Ok(())
+}
