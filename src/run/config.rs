@@ -232,7 +232,10 @@ mod tests {
         let e = RunConfig::from_toml("n_grains = 10\nseeed = 3\n", "run.toml")
             .unwrap_err()
             .to_string();
-        assert!(e.starts_with("run.toml: TOML parse error at line 2, column 1"), "{e}");
+        assert!(
+            e.starts_with("run.toml: TOML parse error at line 2, column 1"),
+            "{e}"
+        );
         assert!(e.contains("unknown field `seeed`"), "{e}");
         let e = RunConfig::from_toml("[tap]\ngammas = [5.0, 10.0]\n", "run.toml")
             .unwrap_err()

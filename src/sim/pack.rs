@@ -75,6 +75,13 @@ pub fn random_column(params: &Params, n: usize, seed: u64, area_fraction: f64) -
             out.push(Vector3::new(x, y, z));
         }
     }
+    // Number grains row by row (unit rows in z, then x): neighbours get nearby ids, so the force loop's
+    // gathers stay within a few kilobytes. The placement itself is unchanged.
+    out.sort_by(|a, b| {
+        (a.z.floor(), a.x)
+            .partial_cmp(&(b.z.floor(), b.x))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
     Ok(out)
 }
 
