@@ -44,6 +44,10 @@ pub enum Error {
         /// What is wrong, naming row or column where it applies.
         what: String,
     },
+    /// A point set on which a geometric construction (Voronoi tessellation) is undefined, naming the
+    /// grain(s); the calling stage adds file and row.
+    #[error("geometry: {0}")]
+    Geometry(String),
 }
 
 /// Result with the library's error.

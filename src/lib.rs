@@ -2,6 +2,7 @@
 //! analysis stages that reproduce Gago, Maza & Pugnaloni, Phys. Rev. E 91, 032207 (2015).
 #![warn(missing_docs)]
 
+pub mod analysis;
 pub mod bench;
 pub mod cli;
 pub mod error;

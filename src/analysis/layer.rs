@@ -1,0 +1,177 @@
+//! Membership of the layer of analysis: grains whose centres lie at a given depth below the free surface
+//! and away from the side walls (Gago, Maza & Pugnaloni, Phys. Rev. E 91, 032207 (2015), Sec. III D:
+//! a layer 3 d thick at 10 d below the surface, excluding centres less than 2 d from the side walls;
+//! 15 d thick for fluctuations).
+//!
+//! Grain i is a member iff D ≤ depth_i ≤ D + T and wall_margin ≤ x_i ≤ L − wall_margin. All four bounds
+//! are inclusive. Depths come from [`super::surface::depths`].
+
+use crate::error::{Error, Result};
+
+/// Where the layer sits (all in grain diameters).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LayerParams {
+    /// Depth D of the layer's top below the free surface (default 10).
+    pub depth: f64,
+    /// Thickness T of the layer (default 3; the paper uses 15 for fluctuations).
+    pub thickness: f64,
+    /// Least distance of a member's centre from either side wall (default 2).
+    pub wall_margin: f64,
+}
+
+impl Default for LayerParams {
+    fn default() -> Self {
+        LayerParams {
+            depth: 10.0,
+            thickness: 3.0,
+            wall_margin: 2.0,
+        }
+    }
+}
+
+impl LayerParams {
+    /// Checks depth ≥ 0, thickness > 0 and wall_margin ≥ 0, all finite; the error names the parameter.
+    pub fn validate(&self) -> Result<()> {
+        check("depth", self.depth, self.depth >= 0.0, "a finite number ≥ 0")?;
+        check(
+            "thickness",
+            self.thickness,
+            self.thickness > 0.0,
+            "a finite number > 0",
+        )?;
+        let m = self.wall_margin;
+        check("wall_margin", m, m >= 0.0, "a finite number ≥ 0")
+    }
+}
+
+/// For each grain, whether it belongs to the layer, given its centre abscissa `xs[i]`, its depth below
+/// the free surface `depths[i]` and the cell width `width`.
+///
+/// Errors: mismatched lengths, a non-finite x or depth (naming the grain index), `width` ≤ 0, an invalid
+/// parameter, or a wall margin that leaves no room (2 wall_margin > width), each naming the culprit.
+pub fn layer_members(xs: &[f64], depths: &[f64], width: f64, p: &LayerParams) -> Result<Vec<bool>> {
+    p.validate()?;
+    check_input(xs, depths, width, p)?;
+    let (top, bottom) = (p.depth, p.depth + p.thickness);
+    let (left, right) = (p.wall_margin, width - p.wall_margin);
+    let inside = |x: f64, d: f64| (top..=bottom).contains(&d) && (left..=right).contains(&x);
+    Ok(xs.iter().zip(depths).map(|(&x, &d)| inside(x, d)).collect())
+}
+
+fn invalid(name: impl Into<String>, value: impl ToString, allowed: &str) -> Error {
+    Error::Parameter {
+        name: name.into(),
+        value: value.to_string(),
+        allowed: allowed.into(),
+    }
+}
+
+fn check(name: &str, value: f64, ok: bool, allowed: &str) -> Result<()> {
+    if value.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(invalid(name, value, allowed))
+    }
+}
+
+fn check_input(xs: &[f64], depths: &[f64], width: f64, p: &LayerParams) -> Result<()> {
+    check("width", width, width > 0.0, "a finite number > 0")?;
+    let m = p.wall_margin;
+    check(
+        "wall_margin",
+        m,
+        2.0 * m <= width,
+        &format!("at most width / 2 = {}", width / 2.0),
+    )?;
+    if xs.len() != depths.len() {
+        let value = format!("{} x and {} depths", xs.len(), depths.len());
+        return Err(invalid("grains", value, "as many depths as x coordinates"));
+    }
+    for (i, (&x, &d)) in xs.iter().zip(depths).enumerate() {
+        check(&format!("x[{i}]"), x, true, "a finite number")?;
+        check(&format!("depth[{i}]"), d, true, "a finite number")?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn count(v: &[bool]) -> usize {
+        v.iter().filter(|&&b| b).count()
+    }
+
+    #[test]
+    fn defaults_are_the_papers() {
+        let p = LayerParams::default();
+        assert_eq!((p.depth, p.thickness, p.wall_margin), (10.0, 3.0, 2.0));
+    }
+
+    #[test]
+    fn depth_window_is_inclusive_at_both_ends() {
+        // One column of grains at x = 5, depths 0, 0.5, ..., 20 (41 grains).
+        let depths: Vec<f64> = (0..=40).map(|k| 0.5 * k as f64).collect();
+        let xs = vec![5.0; depths.len()];
+        let m = layer_members(&xs, &depths, 10.0, &LayerParams::default()).unwrap();
+        // 10, 10.5, ..., 13: seven grains, both 10 and 13 included.
+        assert_eq!(count(&m), 7);
+        assert!(m[20] && m[26] && !m[19] && !m[27]);
+    }
+
+    #[test]
+    fn wall_margin_is_inclusive_and_excludes_grains_near_walls() {
+        // One row at depth 11, x = 0.5, 1.0, ..., 19.5 in a cell of width 20.
+        let xs: Vec<f64> = (1..40).map(|k| 0.5 * k as f64).collect();
+        let depths = vec![11.0; xs.len()];
+        let m = layer_members(&xs, &depths, 20.0, &LayerParams::default()).unwrap();
+        // x in [2, 18]: 2.0, 2.5, ..., 18.0, 33 grains.
+        assert_eq!(count(&m), 33);
+        let first = xs.iter().position(|&x| x == 2.0).unwrap();
+        let last = xs.iter().position(|&x| x == 18.0).unwrap();
+        assert!(m[first] && m[last] && !m[first - 1] && !m[last + 1]);
+    }
+
+    #[test]
+    fn both_conditions_are_required() {
+        let xs = [1.0, 5.0, 5.0, 9.5, 5.0];
+        let depths = [11.0, 11.0, 9.9, 12.0, 13.1];
+        let m = layer_members(&xs, &depths, 10.0, &LayerParams::default()).unwrap();
+        assert_eq!(m, vec![false, true, false, false, false]);
+        let thick = LayerParams {
+            thickness: 15.0,
+            wall_margin: 0.0,
+            ..LayerParams::default()
+        };
+        let m = layer_members(&xs, &depths, 10.0, &thick).unwrap();
+        assert_eq!(m, vec![true, true, false, true, true]);
+    }
+
+    fn err_text(xs: &[f64], depths: &[f64], width: f64, p: LayerParams) -> String {
+        layer_members(xs, depths, width, &p).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn bad_input_is_named() {
+        let p = LayerParams::default();
+        assert!(err_text(&[1.0], &[1.0, 2.0], 10.0, p).contains("grains"));
+        assert!(err_text(&[1.0, f64::NAN], &[1.0, 2.0], 10.0, p).contains("x[1]"));
+        assert!(err_text(&[1.0, 2.0], &[1.0, f64::INFINITY], 10.0, p).contains("depth[1]"));
+        assert!(err_text(&[1.0], &[1.0], -1.0, p).contains("width"));
+        assert!(err_text(&[1.0], &[1.0], 3.0, p).contains("wall_margin"));
+        for (name, q) in [
+            ("depth", LayerParams { depth: -1.0, ..p }),
+            ("thickness", LayerParams { thickness: 0.0, ..p }),
+            (
+                "wall_margin",
+                LayerParams {
+                    wall_margin: f64::NAN,
+                    ..p
+                },
+            ),
+        ] {
+            assert!(err_text(&[1.0], &[1.0], 10.0, q).contains(name), "{name}");
+        }
+        assert!(layer_members(&[], &[], 10.0, &p).unwrap().is_empty());
+    }
+}
