@@ -7,7 +7,14 @@ use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand};
 
+use crate::analysis::layer::LayerParams;
+use crate::analysis::stages::{
+    ObservablesInput, find_runs, input, layer_stage, observables_stage, output, stress_stage, surface_stage,
+    voronoi_stage,
+};
+use crate::analysis::surface::SurfaceParams;
 use crate::bench;
+use crate::io::schema;
 use crate::run::campaign::{CampaignConfig, run_campaign};
 use crate::run::config::{RunConfig, commented_default};
 use crate::run::simulate::{Mode, Progress, simulate};
@@ -32,6 +39,68 @@ pub enum Command {
     Campaign(CampaignArgs),
     /// Prints a commented default run.toml.
     InitConfig,
+    /// Free-surface profile and grain depths of every configuration (surface.parquet, profile.parquet).
+    Surface(SurfaceArgs),
+    /// Membership of the layer of analysis (layer_NAME.parquet).
+    Layer(LayerArgs),
+    /// Voronoi areas and φ_local of the layer grains (voronoi_NAME.parquet).
+    Voronoi(LayerRef),
+    /// Force-moment tensor Σ of every grain (stress.parquet).
+    Stress(PathArg),
+    /// One row per configuration: N_a, φ_conf, Tr Σ, Σ components, z_cm, roughness, coordination.
+    Observables(LayerRef),
+}
+
+/// A run directory or a campaign tree (every complete run below it is processed).
+#[derive(Debug, Args)]
+pub struct PathArg {
+    /// Run directory or campaign tree.
+    pub path: PathBuf,
+}
+
+/// Flags of `tapas surface`.
+#[derive(Debug, Args)]
+pub struct SurfaceArgs {
+    /// Run directory or campaign tree.
+    pub path: PathBuf,
+    /// Largest grid spacing of the profile [d].
+    #[arg(long, default_value_t = 0.25)]
+    pub dx: f64,
+    /// Running-median window [d] (removes one-grain holes and lone grains on top).
+    #[arg(long, default_value_t = 3.0)]
+    pub median_width: f64,
+    /// Moving-average window [d].
+    #[arg(long, default_value_t = 2.0)]
+    pub smooth_width: f64,
+}
+
+/// Flags of `tapas layer`.
+#[derive(Debug, Args)]
+pub struct LayerArgs {
+    /// Run directory or campaign tree.
+    pub path: PathBuf,
+    /// Depth D of the layer's top below the free surface [d].
+    #[arg(long, default_value_t = 10.0)]
+    pub depth: f64,
+    /// Thickness T [d] (the paper: 3; 15 for fluctuations).
+    #[arg(long, default_value_t = 3.0)]
+    pub thickness: f64,
+    /// Minimum distance of a layer grain's centre from the side walls [d].
+    #[arg(long, default_value_t = 2.0)]
+    pub wall_margin: f64,
+    /// Name of this layer definition (default from the parameters, e.g. D10_T3_M2).
+    #[arg(long)]
+    pub name: Option<String>,
+}
+
+/// A path and the layer definition to use.
+#[derive(Debug, Args)]
+pub struct LayerRef {
+    /// Run directory or campaign tree.
+    pub path: PathBuf,
+    /// Layer definition name (as written by `tapas layer`).
+    #[arg(long, default_value = "D10_T3_M2")]
+    pub layer: String,
 }
 
 /// Flags of `tapas simulate`.
@@ -104,7 +173,208 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             print!("{}", commented_default());
             Ok(())
         }
+        Command::Surface(a) => stage_surface(&a),
+        Command::Layer(a) => stage_layer(&a),
+        Command::Voronoi(a) => stage_voronoi(&a),
+        Command::Stress(a) => stage_stress(&a),
+        Command::Observables(a) => stage_observables(&a),
     }
+}
+
+/// Runs `f` on every complete run under `path`, printing one line per run.
+fn each_run(path: &Path, stage: &str, f: impl Fn(&Path) -> crate::Result<()>) -> anyhow::Result<()> {
+    for dir in find_runs(path)? {
+        let t0 = Instant::now();
+        f(&dir)?;
+        eprintln!("{stage}: {} ({:.2} s)", dir.display(), t0.elapsed().as_secs_f64());
+    }
+    Ok(())
+}
+
+fn width_of(dir: &Path) -> crate::Result<f64> {
+    Ok(crate::run::simulate::read_run_config(dir)?.model.width)
+}
+
+fn stage_surface(a: &SurfaceArgs) -> anyhow::Result<()> {
+    let p = SurfaceParams {
+        dx: a.dx,
+        median_width: a.median_width,
+        smooth_width: a.smooth_width,
+    };
+    p.validate()?;
+    each_run(&a.path, "surface", |dir| {
+        let configs = input(
+            dir,
+            schema::CONFIGS_FILE,
+            &schema::configs_schema(),
+            "tapas simulate",
+        )?;
+        let (depths, profile) = surface_stage(&configs, width_of(dir)?, &p)?;
+        let params = format!("{p:?}");
+        let inputs = [schema::CONFIGS_FILE];
+        output(
+            dir,
+            schema::SURFACE_FILE,
+            schema::surface_schema(),
+            depths,
+            "surface",
+            &params,
+            &inputs,
+        )?;
+        output(
+            dir,
+            schema::PROFILE_FILE,
+            schema::profile_schema(),
+            profile,
+            "profile",
+            &params,
+            &inputs,
+        )
+    })
+}
+
+fn stage_layer(a: &LayerArgs) -> anyhow::Result<()> {
+    let p = LayerParams {
+        depth: a.depth,
+        thickness: a.thickness,
+        wall_margin: a.wall_margin,
+    };
+    p.validate()?;
+    let name = a
+        .name
+        .clone()
+        .unwrap_or_else(|| format!("D{}_T{}_M{}", a.depth, a.thickness, a.wall_margin));
+    each_run(&a.path, "layer", |dir| {
+        let configs = input(
+            dir,
+            schema::CONFIGS_FILE,
+            &schema::configs_schema(),
+            "tapas simulate",
+        )?;
+        let surf = input(
+            dir,
+            schema::SURFACE_FILE,
+            &schema::surface_schema(),
+            "tapas surface",
+        )?;
+        let cols = layer_stage(&configs, &surf, width_of(dir)?, &p)?;
+        let inputs = [schema::CONFIGS_FILE, schema::SURFACE_FILE];
+        output(
+            dir,
+            &schema::layer_file(&name),
+            schema::layer_schema(),
+            cols,
+            "layer",
+            &format!("{p:?}"),
+            &inputs,
+        )
+    })
+}
+
+fn stage_voronoi(a: &LayerRef) -> anyhow::Result<()> {
+    let layer_file = schema::layer_file(&a.layer);
+    each_run(&a.path, "voronoi", |dir| {
+        let configs = input(
+            dir,
+            schema::CONFIGS_FILE,
+            &schema::configs_schema(),
+            "tapas simulate",
+        )?;
+        let layer = input(dir, &layer_file, &schema::layer_schema(), "tapas layer")?;
+        let cols = voronoi_stage(&configs, &layer)?;
+        let inputs = [schema::CONFIGS_FILE, layer_file.as_str()];
+        output(
+            dir,
+            &schema::voronoi_file(&a.layer),
+            schema::voronoi_schema(),
+            cols,
+            "voronoi",
+            &a.layer,
+            &inputs,
+        )
+    })
+}
+
+fn stage_stress(a: &PathArg) -> anyhow::Result<()> {
+    each_run(&a.path, "stress", |dir| {
+        let configs = input(
+            dir,
+            schema::CONFIGS_FILE,
+            &schema::configs_schema(),
+            "tapas simulate",
+        )?;
+        let contacts = input(
+            dir,
+            schema::CONTACTS_FILE,
+            &schema::contacts_schema(),
+            "tapas simulate",
+        )?;
+        let cols = stress_stage(&configs, &contacts)?;
+        let inputs = [schema::CONFIGS_FILE, schema::CONTACTS_FILE];
+        output(
+            dir,
+            schema::STRESS_FILE,
+            schema::stress_schema(),
+            cols,
+            "stress",
+            "literal sign",
+            &inputs,
+        )
+    })
+}
+
+fn stage_observables(a: &LayerRef) -> anyhow::Result<()> {
+    let (layer_file, voronoi_file) = (schema::layer_file(&a.layer), schema::voronoi_file(&a.layer));
+    each_run(&a.path, "observables", |dir| {
+        let configs = input(
+            dir,
+            schema::CONFIGS_FILE,
+            &schema::configs_schema(),
+            "tapas simulate",
+        )?;
+        let contacts = input(
+            dir,
+            schema::CONTACTS_FILE,
+            &schema::contacts_schema(),
+            "tapas simulate",
+        )?;
+        let profile = input(
+            dir,
+            schema::PROFILE_FILE,
+            &schema::profile_schema(),
+            "tapas surface",
+        )?;
+        let layer = input(dir, &layer_file, &schema::layer_schema(), "tapas layer")?;
+        let voronoi = input(dir, &voronoi_file, &schema::voronoi_schema(), "tapas voronoi")?;
+        let stress = input(dir, schema::STRESS_FILE, &schema::stress_schema(), "tapas stress")?;
+        let inp = ObservablesInput {
+            configs: &configs,
+            contacts: &contacts,
+            profile: &profile,
+            layer: &layer,
+            voronoi: &voronoi,
+            stress: &stress,
+        };
+        let cols = observables_stage(&inp)?;
+        let inputs = [
+            schema::CONFIGS_FILE,
+            schema::CONTACTS_FILE,
+            schema::PROFILE_FILE,
+            layer_file.as_str(),
+            voronoi_file.as_str(),
+            schema::STRESS_FILE,
+        ];
+        let file = schema::observables_file(&a.layer);
+        output(
+            dir,
+            &file,
+            schema::observables_schema(),
+            cols,
+            "observables",
+            &a.layer,
+            &inputs,
+        )
+    })
 }
 
 fn read_text(path: &Path) -> anyhow::Result<String> {

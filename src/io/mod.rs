@@ -3,6 +3,7 @@
 
 pub mod parquet;
 pub mod schema;
+pub mod table;
 
 pub use self::parquet::{TableWriter, merge_parts, read_batches, read_metadata, write_table};
 pub use self::schema::{

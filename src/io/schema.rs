@@ -362,3 +362,140 @@ mod tests {
         assert!(e.to_string().contains("unexpected column `w`"), "{e}");
     }
 }
+
+/// Column names of the derived (analysis) tables.
+pub mod dcol {
+    /// Depth below the free surface z_s(x_i) − z_i (d).
+    pub const DEPTH: &str = "depth";
+    /// Abscissa of a profile sample (d).
+    pub const XS: &str = "x";
+    /// Free-surface height at a profile sample (d).
+    pub const SURFACE_Z: &str = "z_s";
+    /// Voronoi cell area in the x–z projection (d²).
+    pub const AREA: &str = "area";
+    /// Local packing fraction (π/4)/area.
+    pub const PHI_LOCAL: &str = "phi_local";
+    /// Force-moment tensor components Σ^{αβ} = Σ_c r_c^α f_c^β (m g d), literal sign (negative under
+    /// compression), row α then column β.
+    pub const SIGMA: [[&str; 3]; 3] = [
+        ["sxx", "sxy", "sxz"],
+        ["syx", "syy", "syz"],
+        ["szx", "szy", "szz"],
+    ];
+    /// Grains in the layer of analysis, N_a.
+    pub const N_A: &str = "n_a";
+    /// φ_conf = mean of φ_local over the layer (the paper's definition).
+    pub const PHI_CONF: &str = "phi_conf";
+    /// N_a (π/4) / Σ area over the layer (area-weighted packing fraction).
+    pub const PHI_CONF_AREA: &str = "phi_conf_area";
+    /// Layer mean of Tr Σ = Σxx + Σzz (m g d), literal sign.
+    pub const TR_SIGMA: &str = "tr_sigma";
+    /// Centre-of-mass height of the configuration (d).
+    pub const Z_CM: &str = "z_cm";
+    /// Standard deviation of the free-surface profile (d).
+    pub const ROUGHNESS: &str = "roughness";
+    /// Mean number of contacts (walls included) per layer grain.
+    pub const COORDINATION: &str = "coordination";
+}
+
+/// Per-grain depths written by the surface stage.
+pub const SURFACE_FILE: &str = "surface.parquet";
+/// Free-surface profiles written by the surface stage.
+pub const PROFILE_FILE: &str = "profile.parquet";
+/// Per-grain force-moment tensors written by the stress stage.
+pub const STRESS_FILE: &str = "stress.parquet";
+
+/// File of layer membership for layer definition `name`.
+pub fn layer_file(name: &str) -> String {
+    format!("layer_{name}.parquet")
+}
+/// File of layer-grain Voronoi areas for layer definition `name`.
+pub fn voronoi_file(name: &str) -> String {
+    format!("voronoi_{name}.parquet")
+}
+/// File of per-configuration observables for layer definition `name`.
+pub fn observables_file(name: &str) -> String {
+    format!("observables_{name}.parquet")
+}
+
+fn tap_grain(extra: &[&str]) -> SchemaRef {
+    let mut fields = vec![
+        field(col::TAP, DataType::UInt32),
+        field(col::GRAIN, DataType::UInt32),
+    ];
+    fields.extend(f64_fields(extra));
+    Arc::new(Schema::new(fields))
+}
+
+/// Schema of surface.parquet: tap, grain, depth.
+pub fn surface_schema() -> SchemaRef {
+    tap_grain(&[dcol::DEPTH])
+}
+/// Schema of profile.parquet: tap, x, z_s.
+pub fn profile_schema() -> SchemaRef {
+    let mut fields = vec![field(col::TAP, DataType::UInt32)];
+    fields.extend(f64_fields(&[dcol::XS, dcol::SURFACE_Z]));
+    Arc::new(Schema::new(fields))
+}
+/// Schema of a layer file: tap, grain (members only).
+pub fn layer_schema() -> SchemaRef {
+    tap_grain(&[])
+}
+/// Schema of a voronoi file: tap, grain, area, phi_local (layer grains).
+pub fn voronoi_schema() -> SchemaRef {
+    tap_grain(&[dcol::AREA, dcol::PHI_LOCAL])
+}
+/// Schema of stress.parquet: tap, grain, the 9 components.
+pub fn stress_schema() -> SchemaRef {
+    let names: Vec<&str> = dcol::SIGMA.iter().flatten().copied().collect();
+    tap_grain(&names)
+}
+/// Schema of an observables file: one row per configuration.
+pub fn observables_schema() -> SchemaRef {
+    let mut fields = vec![
+        field(col::TAP, DataType::UInt32),
+        field(dcol::N_A, DataType::UInt32),
+    ];
+    let [s0, _, s2] = dcol::SIGMA;
+    let [s20, _, s22] = [s2[0], s2[1], s2[2]];
+    fields.extend(f64_fields(&[
+        dcol::PHI_CONF,
+        dcol::PHI_CONF_AREA,
+        dcol::TR_SIGMA,
+        s0[0],
+        dcol::SIGMA[1][1],
+        s22,
+        s0[2],
+        s20,
+        dcol::Z_CM,
+        dcol::ROUGHNESS,
+        dcol::COORDINATION,
+    ]));
+    Arc::new(Schema::new(fields))
+}
+
+/// A column of a table being built.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ColumnData {
+    /// UInt32 values.
+    U32(Vec<u32>),
+    /// Float64 values.
+    F64(Vec<f64>),
+}
+
+/// A batch of `schema` from columns given in its field order (types must match).
+pub fn batch_from(schema: SchemaRef, columns: Vec<ColumnData>) -> crate::Result<RecordBatch> {
+    let arrays: Vec<ArrayRef> = columns
+        .into_iter()
+        .map(|c| -> ArrayRef {
+            match c {
+                ColumnData::U32(v) => Arc::new(PrimitiveArray::<UInt32Type>::from(v)),
+                ColumnData::F64(v) => Arc::new(PrimitiveArray::<Float64Type>::from(v)),
+            }
+        })
+        .collect();
+    RecordBatch::try_new(schema, arrays).map_err(|e| crate::Error::Format {
+        path: std::path::PathBuf::from("<batch>"),
+        what: format!("columns do not match the schema: {e}"),
+    })
+}

@@ -1,0 +1,385 @@
+//! The per-run analysis stages as table-to-table functions (surface, layer, voronoi, stress, observables;
+//! DESIGN §2, the paper's Sec. III C–D) and the thin wrappers that read a run directory's Parquet files,
+//! call them, and write the stage's own file next to the inputs (atomically, with its parameters and inputs
+//! in the metadata).
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use crate::analysis::layer::{LayerParams, layer_members};
+use crate::analysis::stress::{Contact, force_moments, trace_xz};
+use crate::analysis::surface::{SurfaceParams, depths, roughness, surface};
+use crate::analysis::voronoi::{CellArea, cell_areas, phi_local};
+use crate::error::{Error, Result};
+use crate::io::parquet::{read_metadata, write_table};
+use crate::io::schema::{self, ColumnData, batch_from, col, dcol};
+use crate::io::table::Table;
+
+/// Output columns of a stage, in schema order.
+pub type Columns = Vec<ColumnData>;
+
+/// One configuration of a configs table: grain ids and positions.
+struct Config<'a> {
+    tap: u32,
+    grain: &'a [u32],
+    x: &'a [f64],
+    y: &'a [f64],
+    z: &'a [f64],
+}
+
+fn configurations(t: &Table) -> Result<Vec<Config<'_>>> {
+    let (grain, x, y, z) = (t.u32(col::GRAIN)?, t.f64(col::X)?, t.f64(col::Y)?, t.f64(col::Z)?);
+    let mut out = Vec::new();
+    for (tap, r) in t.groups(col::TAP)? {
+        for (k, &g) in grain[r.clone()].iter().enumerate() {
+            if g as usize != k {
+                return Err(t.error(&format!(
+                    "row {}: tap {tap}: grain {g} where {k} expected (grains 0..N in order)",
+                    r.start + k
+                )));
+            }
+        }
+        out.push(Config {
+            tap,
+            grain: &grain[r.clone()],
+            x: &x[r.clone()],
+            y: &y[r.clone()],
+            z: &z[r],
+        });
+    }
+    Ok(out)
+}
+
+/// The surface stage: per-grain depths and the free-surface profile of every configuration.
+pub fn surface_stage(configs: &Table, width: f64, p: &SurfaceParams) -> Result<(Columns, Columns)> {
+    let (mut tap, mut grain, mut depth) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut ptap, mut px, mut pz) = (Vec::new(), Vec::new(), Vec::new());
+    for c in configurations(configs)? {
+        let prof = surface(c.x, c.z, width, p).map_err(|e| configs.error(&format!("tap {}: {e}", c.tap)))?;
+        for (g, d) in depths(&prof, c.x, c.z).into_iter().enumerate() {
+            tap.push(c.tap);
+            grain.push(g as u32);
+            depth.push(d);
+        }
+        for (k, z) in prof.z.iter().enumerate() {
+            ptap.push(c.tap);
+            px.push(prof.x0 + k as f64 * prof.dx);
+            pz.push(*z);
+        }
+    }
+    Ok((
+        vec![
+            ColumnData::U32(tap),
+            ColumnData::U32(grain),
+            ColumnData::F64(depth),
+        ],
+        vec![ColumnData::U32(ptap), ColumnData::F64(px), ColumnData::F64(pz)],
+    ))
+}
+
+/// The layer stage: members of the layer of analysis in every configuration.
+pub fn layer_stage(configs: &Table, surface_t: &Table, width: f64, p: &LayerParams) -> Result<Columns> {
+    let depth = surface_t.f64(dcol::DEPTH)?;
+    if surface_t.len() != configs.len() {
+        return Err(surface_t.error(&format!(
+            "{} rows, but {} has {}",
+            surface_t.len(),
+            configs.path().display(),
+            configs.len()
+        )));
+    }
+    let (mut tap, mut grain) = (Vec::new(), Vec::new());
+    let mut row = 0;
+    for c in configurations(configs)? {
+        let d = &depth[row..row + c.x.len()];
+        row += c.x.len();
+        let m = layer_members(c.x, d, width, p).map_err(|e| configs.error(&format!("tap {}: {e}", c.tap)))?;
+        for (g, _) in m.iter().enumerate().filter(|(_, m)| **m) {
+            tap.push(c.tap);
+            grain.push(g as u32);
+        }
+    }
+    Ok(vec![ColumnData::U32(tap), ColumnData::U32(grain)])
+}
+
+/// Layer members per tap.
+fn members_by_tap(layer: &Table) -> Result<HashMap<u32, Vec<u32>>> {
+    let grains = layer.u32(col::GRAIN)?;
+    Ok(layer
+        .groups(col::TAP)?
+        .into_iter()
+        .map(|(t, r)| (t, grains[r].to_vec()))
+        .collect())
+}
+
+/// The voronoi stage: Voronoi cell area and φ_local of each layer grain (Delaunay of all x–z centres).
+/// A layer grain with an unbounded cell is an error naming it.
+pub fn voronoi_stage(configs: &Table, layer: &Table) -> Result<Columns> {
+    let members = members_by_tap(layer)?;
+    let (mut tap, mut grain, mut area, mut phi) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for c in configurations(configs)? {
+        let Some(m) = members.get(&c.tap) else { continue };
+        let points: Vec<[f64; 2]> = c.x.iter().zip(c.z).map(|(&x, &z)| [x, z]).collect();
+        let cells =
+            cell_areas(c.grain, &points).map_err(|e| configs.error(&format!("tap {}: {e}", c.tap)))?;
+        for &g in m {
+            match cells.get(g as usize) {
+                Some(CellArea::Bounded(a)) => {
+                    tap.push(c.tap);
+                    grain.push(g);
+                    area.push(*a);
+                    phi.push(phi_local(*a));
+                }
+                _ => {
+                    return Err(layer.error(&format!(
+                        "tap {}: layer grain {g} has an unbounded Voronoi cell (on the hull): the layer reaches the surface",
+                        c.tap
+                    )));
+                }
+            }
+        }
+    }
+    Ok(vec![
+        ColumnData::U32(tap),
+        ColumnData::U32(grain),
+        ColumnData::F64(area),
+        ColumnData::F64(phi),
+    ])
+}
+
+/// Contacts of each tap as stress-function input (force on i = normal + tangential).
+fn contacts_by_tap(t: &Table) -> Result<HashMap<u32, Vec<Contact>>> {
+    let (i, j) = (t.u32(col::I)?, t.i64(col::J)?);
+    let p = [t.f64(col::PX)?, t.f64(col::PY)?, t.f64(col::PZ)?];
+    let fnv = [t.f64(col::FNX)?, t.f64(col::FNY)?, t.f64(col::FNZ)?];
+    let ftv = [t.f64(col::FTX)?, t.f64(col::FTY)?, t.f64(col::FTZ)?];
+    let mut out = HashMap::new();
+    for (tap, r) in t.groups(col::TAP)? {
+        let v: Vec<Contact> = r
+            .map(|k| Contact {
+                i: i[k],
+                j: j[k],
+                point: [p[0][k], p[1][k], p[2][k]],
+                force_on_i: [
+                    fnv[0][k] + ftv[0][k],
+                    fnv[1][k] + ftv[1][k],
+                    fnv[2][k] + ftv[2][k],
+                ],
+            })
+            .collect();
+        out.insert(tap, v);
+    }
+    Ok(out)
+}
+
+/// The stress stage: Σ_i^{αβ} of every grain of every configuration (all 9 components, literal sign).
+pub fn stress_stage(configs: &Table, contacts: &Table) -> Result<Columns> {
+    let by_tap = contacts_by_tap(contacts)?;
+    let (mut tap, mut grain) = (Vec::new(), Vec::new());
+    let mut comps: Vec<Vec<f64>> = vec![Vec::new(); 9];
+    let confs = configurations(configs)?;
+    if let Some(extra) = by_tap.keys().find(|t| !confs.iter().any(|c| c.tap == **t)) {
+        return Err(contacts.error(&format!(
+            "tap {extra} has contacts but no configuration in {}",
+            configs.path().display()
+        )));
+    }
+    let empty = Vec::new();
+    for c in confs {
+        let pos: Vec<[f64; 3]> = (0..c.x.len()).map(|k| [c.x[k], c.y[k], c.z[k]]).collect();
+        let s = force_moments(by_tap.get(&c.tap).unwrap_or(&empty), &pos)
+            .map_err(|e| contacts.error(&format!("tap {}: {e}", c.tap)))?;
+        for (g, t) in s.iter().enumerate() {
+            tap.push(c.tap);
+            grain.push(g as u32);
+            for (k, v) in t.iter().flatten().enumerate() {
+                comps[k].push(*v);
+            }
+        }
+    }
+    let mut cols = vec![ColumnData::U32(tap), ColumnData::U32(grain)];
+    cols.extend(comps.into_iter().map(ColumnData::F64));
+    Ok(cols)
+}
+
+/// Inputs of the observables stage.
+pub struct ObservablesInput<'a> {
+    /// configs.parquet.
+    pub configs: &'a Table,
+    /// contacts.parquet (for coordination numbers).
+    pub contacts: &'a Table,
+    /// profile.parquet.
+    pub profile: &'a Table,
+    /// The layer file.
+    pub layer: &'a Table,
+    /// The voronoi file of that layer.
+    pub voronoi: &'a Table,
+    /// stress.parquet.
+    pub stress: &'a Table,
+}
+
+/// The observables stage: one row per configuration with N_a, φ_conf (both definitions), layer means of
+/// Tr Σ and Σ components, z_cm, surface roughness and the layer's coordination number.
+pub fn observables_stage(inp: &ObservablesInput) -> Result<Columns> {
+    let members = members_by_tap(inp.layer)?;
+    let vor_phi = inp.voronoi.f64(dcol::PHI_LOCAL)?;
+    let vor_area = inp.voronoi.f64(dcol::AREA)?;
+    let vor_groups: HashMap<u32, std::ops::Range<usize>> =
+        inp.voronoi.groups(col::TAP)?.into_iter().collect();
+    let prof_z = inp.profile.f64(dcol::SURFACE_Z)?;
+    let prof_groups: HashMap<u32, std::ops::Range<usize>> =
+        inp.profile.groups(col::TAP)?.into_iter().collect();
+    let sig: Vec<&[f64]> = dcol::SIGMA
+        .iter()
+        .flatten()
+        .map(|n| inp.stress.f64(n))
+        .collect::<Result<_>>()?;
+    let stress_groups: HashMap<u32, std::ops::Range<usize>> =
+        inp.stress.groups(col::TAP)?.into_iter().collect();
+    let (ci, cj) = (inp.contacts.u32(col::I)?, inp.contacts.i64(col::J)?);
+    let contact_groups: HashMap<u32, std::ops::Range<usize>> =
+        inp.contacts.groups(col::TAP)?.into_iter().collect();
+    let mut out: Vec<Vec<f64>> = vec![Vec::new(); 11];
+    let (mut taps, mut n_a) = (Vec::new(), Vec::new());
+    for c in configurations(inp.configs)? {
+        let m = members.get(&c.tap).map(Vec::as_slice).unwrap_or(&[]);
+        let n = m.len();
+        let vr = vor_groups.get(&c.tap).cloned().unwrap_or(0..0);
+        if vr.len() != n {
+            return Err(inp
+                .voronoi
+                .error(&format!("tap {}: {} rows for {n} layer grains", c.tap, vr.len())));
+        }
+        let sr = stress_groups
+            .get(&c.tap)
+            .cloned()
+            .ok_or_else(|| inp.stress.error(&format!("tap {} missing", c.tap)))?;
+        let pr = prof_groups
+            .get(&c.tap)
+            .cloned()
+            .ok_or_else(|| inp.profile.error(&format!("tap {} missing", c.tap)))?;
+        let mut coordination = vec![0u32; c.x.len()];
+        for k in contact_groups.get(&c.tap).cloned().unwrap_or(0..0) {
+            coordination[ci[k] as usize] += 1;
+            if cj[k] >= 0 {
+                coordination[cj[k] as usize] += 1;
+            }
+        }
+        let mean = |f: &dyn Fn(u32) -> f64| {
+            if n == 0 {
+                0.0
+            } else {
+                m.iter().map(|&g| f(g)).sum::<f64>() / n as f64
+            }
+        };
+        let sig = &sig;
+        let start = sr.start;
+        let comp = |k: usize| move |g: u32| sig[k][start + g as usize];
+        let phi_conf = if n == 0 {
+            0.0
+        } else {
+            vor_phi[vr.clone()].iter().sum::<f64>() / n as f64
+        };
+        let area_sum: f64 = vor_area[vr].iter().sum();
+        let tensor = |g: u32| {
+            let b = sr.start + g as usize;
+            let t = [
+                [sig[0][b], sig[1][b], sig[2][b]],
+                [sig[3][b], sig[4][b], sig[5][b]],
+                [sig[6][b], sig[7][b], sig[8][b]],
+            ];
+            trace_xz(&t)
+        };
+        let prof = crate::analysis::surface::Profile {
+            x0: 0.0,
+            dx: 1.0,
+            z: prof_z[pr].to_vec(),
+        };
+        taps.push(c.tap);
+        n_a.push(n as u32);
+        let row = [
+            phi_conf,
+            if area_sum > 0.0 {
+                n as f64 * std::f64::consts::FRAC_PI_4 / area_sum
+            } else {
+                0.0
+            },
+            mean(&tensor),
+            mean(&comp(0)),
+            mean(&comp(4)),
+            mean(&comp(8)),
+            mean(&comp(2)),
+            mean(&comp(6)),
+            c.z.iter().sum::<f64>() / c.z.len() as f64,
+            roughness(&prof),
+            mean(&|g| f64::from(coordination[g as usize])),
+        ];
+        for (o, v) in out.iter_mut().zip(row) {
+            o.push(v);
+        }
+    }
+    let mut cols = vec![ColumnData::U32(taps), ColumnData::U32(n_a)];
+    cols.extend(out.into_iter().map(ColumnData::F64));
+    Ok(cols)
+}
+
+/// Complete run directories under `root` (a run directory itself, or a campaign tree), sorted.
+pub fn find_runs(root: &Path) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        if d.join(schema::TAPS_FILE).is_file() {
+            out.push(d);
+            continue;
+        }
+        let entries = std::fs::read_dir(&d).map_err(|e| Error::io(&d, e))?;
+        for e in entries {
+            let p = e.map_err(|e| Error::io(&d, e))?.path();
+            if p.is_dir() {
+                stack.push(p);
+            }
+        }
+    }
+    if out.is_empty() {
+        return Err(Error::Format {
+            path: root.to_path_buf(),
+            what: "no complete run found (no taps.parquet; produce one with `tapas simulate`)".into(),
+        });
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// Reads a stage input, naming the command that produces it when it is missing.
+pub fn input(dir: &Path, file: &str, schema: &arrow::datatypes::SchemaRef, producer: &str) -> Result<Table> {
+    let path = dir.join(file);
+    if !path.is_file() {
+        return Err(Error::Format {
+            path,
+            what: format!("input missing: produce it with `{producer}`"),
+        });
+    }
+    Table::read(&path, schema)
+}
+
+/// Writes a stage's output next to its inputs with metadata: the stage, its parameters and inputs, and the
+/// run's own parameters carried over from configs.parquet.
+pub fn output(
+    dir: &Path,
+    file: &str,
+    schema: arrow::datatypes::SchemaRef,
+    columns: Columns,
+    stage: &str,
+    params: &str,
+    inputs: &[&str],
+) -> Result<()> {
+    let mut meta: Vec<(String, String)> = read_metadata(&dir.join(schema::CONFIGS_FILE))?
+        .into_iter()
+        .filter(|(k, _)| k == "tapas.run")
+        .collect();
+    meta.push(("tapas.table".into(), stage.into()));
+    meta.push(("tapas.stage_params".into(), params.into()));
+    meta.push(("tapas.stage_inputs".into(), inputs.join(",")));
+    let batch = batch_from(schema.clone(), columns)?;
+    write_table(&dir.join(file), schema, &meta, &[batch])
+}

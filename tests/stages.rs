@@ -1,0 +1,191 @@
+//! The analysis stages as commands on a simulated run: the chain surface → layer → voronoi → stress →
+//! observables, two layer definitions side by side, and errors naming files and producing commands.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+use tapas::io::parquet::read_metadata;
+use tapas::io::schema::{self, dcol};
+use tapas::io::table::Table;
+
+const TAPAS: &str = env!("CARGO_BIN_EXE_tapas");
+
+/// One simulated run (N = 120, L = 10.3, h = 11; Γ = 6, 3 taps) shared by the tests; copied per test.
+fn base_run() -> &'static Path {
+    static RUN: OnceLock<PathBuf> = OnceLock::new();
+    RUN.get_or_init(|| {
+        let dir = std::env::temp_dir().join(format!("tapas-stages-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let cfg = dir.join("run.toml.in");
+        std::fs::write(
+            &cfg,
+            "n_grains = 120\nseed = 5\n[model]\nwidth = 10.3\n[tap]\ngammas = [6.0]\ntaps_per_gamma = 3\n",
+        )
+        .unwrap();
+        let run = dir.join("run");
+        let o = Command::new(TAPAS)
+            .args([
+                "simulate",
+                "--config",
+                cfg.to_str().unwrap(),
+                "--out",
+                run.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        run
+    })
+}
+
+fn copy_run(name: &str) -> PathBuf {
+    let src = base_run();
+    let dst = src.parent().unwrap().join(name);
+    let _ = std::fs::remove_dir_all(&dst);
+    std::fs::create_dir_all(&dst).unwrap();
+    for e in std::fs::read_dir(src).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_file() {
+            std::fs::copy(&p, dst.join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    dst
+}
+
+fn tapas(args: &[&str]) -> (bool, String) {
+    let o = Command::new(TAPAS).args(args).output().unwrap();
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn ok(args: &[&str]) {
+    let (success, err) = tapas(args);
+    assert!(success, "tapas {args:?}: {err}");
+}
+
+fn f64_col(t: &Table, name: &str) -> Vec<f64> {
+    t.f64(name).unwrap().to_vec()
+}
+
+#[test]
+fn chain_gives_physical_observables_and_layers_live_side_by_side() {
+    let run = copy_run("chain");
+    let r = run.to_str().unwrap();
+    ok(&["surface", r]);
+    ok(&[
+        "layer",
+        r,
+        "--depth",
+        "3",
+        "--thickness",
+        "3",
+        "--name",
+        "shallow",
+    ]);
+    ok(&["layer", r, "--depth", "2", "--thickness", "5"]);
+    ok(&["voronoi", r, "--layer", "shallow"]);
+    ok(&["stress", r]);
+    ok(&["observables", r, "--layer", "shallow"]);
+    assert!(run.join("layer_shallow.parquet").is_file() && run.join("layer_D2_T5_M2.parquet").is_file());
+    let meta = read_metadata(&run.join("layer_shallow.parquet")).unwrap();
+    let params = &meta.iter().find(|(k, _)| k == "tapas.stage_params").unwrap().1;
+    assert!(
+        params.contains("depth: 3.0") && params.contains("thickness: 3.0"),
+        "{params}"
+    );
+    let obs = Table::read(
+        &run.join(schema::observables_file("shallow")),
+        &schema::observables_schema(),
+    )
+    .unwrap();
+    assert_eq!(obs.len(), 4, "tap 0 and three taps");
+    let n_a = obs.u32(dcol::N_A).unwrap();
+    assert!(n_a.iter().all(|&n| (10..=40).contains(&n)), "N_a {n_a:?}");
+    for phi in f64_col(&obs, dcol::PHI_CONF) {
+        assert!(phi > 0.75 && phi < 0.92, "φ_conf {phi}");
+    }
+    // The literal Σ is negative under compression; a static grain's tensor is symmetric to its torque
+    // residual, so the layer means of Σxz and Σzx agree closely.
+    let (sxz, szx) = (f64_col(&obs, dcol::SIGMA[0][2]), f64_col(&obs, dcol::SIGMA[2][0]));
+    for ((t, a), b) in f64_col(&obs, dcol::TR_SIGMA).iter().zip(&sxz).zip(&szx) {
+        assert!(*t < 0.0, "Tr Σ {t}");
+        assert!((a - b).abs() < 0.02 * t.abs(), "Σxz {a} vs Σzx {b}");
+    }
+    // Coordination of a static frictional pack: between 3 and 6 contacts per grain (walls included).
+    for z in f64_col(&obs, dcol::COORDINATION) {
+        assert!(z > 3.0 && z < 6.0, "coordination {z}");
+    }
+    // The stress file has every grain of every configuration.
+    let st = Table::read(&run.join(schema::STRESS_FILE), &schema::stress_schema()).unwrap();
+    assert_eq!(st.len(), 4 * 120);
+}
+
+#[test]
+fn missing_inputs_name_the_file_and_the_command_that_produces_it() {
+    let run = copy_run("missing");
+    let r = run.to_str().unwrap();
+    let (success, err) = tapas(&["voronoi", r, "--layer", "nope"]);
+    assert!(
+        !success && err.contains("layer_nope.parquet: input missing: produce it with `tapas layer`"),
+        "{err}"
+    );
+    let (success, err) = tapas(&["layer", r]);
+    assert!(
+        !success && err.contains("surface.parquet: input missing: produce it with `tapas surface`"),
+        "{err}"
+    );
+    let (success, err) = tapas(&["surface", run.join("no-such-dir").to_str().unwrap()]);
+    assert!(!success && err.contains("no-such-dir"), "{err}");
+}
+
+#[test]
+fn corrupt_inputs_are_rejected_with_the_file_named_and_nothing_written() {
+    let run = copy_run("corrupt");
+    let r = run.to_str().unwrap();
+    let configs = run.join(schema::CONFIGS_FILE);
+    let bytes = std::fs::read(&configs).unwrap();
+    std::fs::write(&configs, &bytes[..bytes.len() / 2]).unwrap();
+    let (success, err) = tapas(&["surface", r]);
+    assert!(!success && err.contains("configs.parquet"), "{err}");
+    assert!(
+        !run.join(schema::SURFACE_FILE).exists(),
+        "output written from a corrupt input"
+    );
+    std::fs::write(&configs, b"not parquet at all").unwrap();
+    let (success, err) = tapas(&["stress", r]);
+    assert!(!success && err.contains("configs.parquet"), "{err}");
+    // A table with a wrong column type is named with the column.
+    std::fs::copy(run.join(schema::TAPS_FILE), &configs).unwrap();
+    let (success, err) = tapas(&["surface", r]);
+    assert!(
+        !success && err.contains("configs.parquet") && err.contains("missing column `grain`"),
+        "{err}"
+    );
+}
+
+#[test]
+fn nan_coordinates_are_named_by_file_row_and_column() {
+    let run = copy_run("nan");
+    let mut xyz: Vec<[f64; 3]> = (0..120)
+        .map(|k| [0.6 + (k % 9) as f64, 0.55, 0.5 + (k / 9) as f64])
+        .collect();
+    xyz[3][2] = f64::NAN;
+    let batch = schema::configs_batch(0, &xyz);
+    tapas::io::parquet::write_table(
+        &run.join(schema::CONFIGS_FILE),
+        schema::configs_schema(),
+        &[],
+        &[batch],
+    )
+    .unwrap();
+    let (success, err) = tapas(&["surface", run.to_str().unwrap()]);
+    assert!(
+        !success && err.contains("configs.parquet: row 3: column `z` is NaN (must be finite)"),
+        "{err}"
+    );
+    assert!(!run.join(schema::SURFACE_FILE).exists());
+}
