@@ -203,12 +203,7 @@ fn stage_surface(a: &SurfaceArgs) -> anyhow::Result<()> {
     };
     p.validate()?;
     each_run(&a.path, "surface", |dir| {
-        let configs = input(
-            dir,
-            schema::CONFIGS_FILE,
-            &schema::configs_schema(),
-            "tapas simulate",
-        )?;
+        let configs = input(dir, schema::CONFIGS_FILE)?;
         let (depths, profile) = surface_stage(&configs, width_of(dir)?, &p)?;
         let params = format!("{p:?}");
         let inputs = [schema::CONFIGS_FILE];
@@ -245,18 +240,8 @@ fn stage_layer(a: &LayerArgs) -> anyhow::Result<()> {
         .clone()
         .unwrap_or_else(|| format!("D{}_T{}_M{}", a.depth, a.thickness, a.wall_margin));
     each_run(&a.path, "layer", |dir| {
-        let configs = input(
-            dir,
-            schema::CONFIGS_FILE,
-            &schema::configs_schema(),
-            "tapas simulate",
-        )?;
-        let surf = input(
-            dir,
-            schema::SURFACE_FILE,
-            &schema::surface_schema(),
-            "tapas surface",
-        )?;
+        let configs = input(dir, schema::CONFIGS_FILE)?;
+        let surf = input(dir, schema::SURFACE_FILE)?;
         let cols = layer_stage(&configs, &surf, width_of(dir)?, &p)?;
         let inputs = [schema::CONFIGS_FILE, schema::SURFACE_FILE];
         output(
@@ -274,13 +259,8 @@ fn stage_layer(a: &LayerArgs) -> anyhow::Result<()> {
 fn stage_voronoi(a: &LayerRef) -> anyhow::Result<()> {
     let layer_file = schema::layer_file(&a.layer);
     each_run(&a.path, "voronoi", |dir| {
-        let configs = input(
-            dir,
-            schema::CONFIGS_FILE,
-            &schema::configs_schema(),
-            "tapas simulate",
-        )?;
-        let layer = input(dir, &layer_file, &schema::layer_schema(), "tapas layer")?;
+        let configs = input(dir, schema::CONFIGS_FILE)?;
+        let layer = input(dir, &layer_file)?;
         let cols = voronoi_stage(&configs, &layer)?;
         let inputs = [schema::CONFIGS_FILE, layer_file.as_str()];
         output(
@@ -297,18 +277,8 @@ fn stage_voronoi(a: &LayerRef) -> anyhow::Result<()> {
 
 fn stage_stress(a: &PathArg) -> anyhow::Result<()> {
     each_run(&a.path, "stress", |dir| {
-        let configs = input(
-            dir,
-            schema::CONFIGS_FILE,
-            &schema::configs_schema(),
-            "tapas simulate",
-        )?;
-        let contacts = input(
-            dir,
-            schema::CONTACTS_FILE,
-            &schema::contacts_schema(),
-            "tapas simulate",
-        )?;
+        let configs = input(dir, schema::CONFIGS_FILE)?;
+        let contacts = input(dir, schema::CONTACTS_FILE)?;
         let cols = stress_stage(&configs, &contacts)?;
         let inputs = [schema::CONFIGS_FILE, schema::CONTACTS_FILE];
         output(
@@ -326,27 +296,12 @@ fn stage_stress(a: &PathArg) -> anyhow::Result<()> {
 fn stage_observables(a: &LayerRef) -> anyhow::Result<()> {
     let (layer_file, voronoi_file) = (schema::layer_file(&a.layer), schema::voronoi_file(&a.layer));
     each_run(&a.path, "observables", |dir| {
-        let configs = input(
-            dir,
-            schema::CONFIGS_FILE,
-            &schema::configs_schema(),
-            "tapas simulate",
-        )?;
-        let contacts = input(
-            dir,
-            schema::CONTACTS_FILE,
-            &schema::contacts_schema(),
-            "tapas simulate",
-        )?;
-        let profile = input(
-            dir,
-            schema::PROFILE_FILE,
-            &schema::profile_schema(),
-            "tapas surface",
-        )?;
-        let layer = input(dir, &layer_file, &schema::layer_schema(), "tapas layer")?;
-        let voronoi = input(dir, &voronoi_file, &schema::voronoi_schema(), "tapas voronoi")?;
-        let stress = input(dir, schema::STRESS_FILE, &schema::stress_schema(), "tapas stress")?;
+        let configs = input(dir, schema::CONFIGS_FILE)?;
+        let contacts = input(dir, schema::CONTACTS_FILE)?;
+        let profile = input(dir, schema::PROFILE_FILE)?;
+        let layer = input(dir, &layer_file)?;
+        let voronoi = input(dir, &voronoi_file)?;
+        let stress = input(dir, schema::STRESS_FILE)?;
         let inp = ObservablesInput {
             configs: &configs,
             contacts: &contacts,
@@ -482,11 +437,12 @@ fn run_simulate(a: &SimulateArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     eprintln!(
-        "{}: {} taps, {} steps, {} flagged (settle cap), {:.1} s ({:.1} s simulating, {:.2} s writing = {:.2} %)",
+        "{}: {} taps, {} steps, {} flagged (settle cap), {} with spinning grains, {:.1} s ({:.1} s simulating, {:.2} s writing = {:.2} %)",
         dir.display(),
         s.taps,
         s.steps,
         s.capped,
+        s.spinning,
         t0.elapsed().as_secs_f64(),
         s.sim_seconds,
         s.write_seconds,

@@ -14,7 +14,7 @@ fn settled_column_weight_is_carried_by_the_walls() {
         let mut e = settled(params(model, 15.3), n, 11, 1_500_000);
         let crit = StaticCriterion::default();
         let ke = e.kinetic_energy();
-        assert!(crit.energy(&ke) < crit.ke_threshold, "{model:?}: KE {ke:?}");
+        assert!(ke.translational < crit.ke_threshold, "{model:?}: KE {ke:?}");
         // At the stored static state the instantaneous balance holds to the bed's residual vibration.
         let support = crit.support(&e);
         assert!(
@@ -124,7 +124,7 @@ fn static_criterion_does_not_stop_at_the_apex_of_a_flight() {
             .iter()
             .all(|s| s.overlap[Wall::Base as usize] <= 0.0);
         if airborne {
-            min_ke_in_flight = min_ke_in_flight.min(crit.energy(&eng.kinetic_energy()));
+            min_ke_in_flight = min_ke_in_flight.min(eng.kinetic_energy().translational);
             stopped_in_flight |= crit.holds(eng);
         }
     })

@@ -97,8 +97,23 @@ fn small_run_stores_static_balanced_configurations() {
         .downcast_ref::<BooleanArray>()
         .unwrap();
     assert_eq!(reached.true_count(), 7, "every tap reached the static criterion");
-    for (t, r) in f64s(&taps, col::KE_TRANS).iter().zip(f64s(&taps, col::KE_ROT)) {
-        assert!(t + r < 1e-6, "stored state has KE {}", t + r);
+    let spun = taps
+        .column_by_name(col::ROTATION_SETTLED)
+        .unwrap()
+        .as_any()
+        .downcast_ref::<BooleanArray>()
+        .unwrap();
+    for (k, (t, r)) in f64s(&taps, col::KE_TRANS)
+        .iter()
+        .zip(f64s(&taps, col::KE_ROT))
+        .enumerate()
+    {
+        assert!(*t < 1e-6, "stored state {k} has translational KE {t}");
+        assert!(
+            !spun.value(k) || t + r < 1e-6,
+            "state {k} flagged settled with total KE {}",
+            t + r
+        );
     }
     // The flight: Γ = 8 lifts the centre of mass well above its rest height.
     let (zr, zm) = (f64s(&taps, col::ZCM_REST), f64s(&taps, col::ZCM_MAX));

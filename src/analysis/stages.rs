@@ -258,11 +258,26 @@ pub fn observables_stage(inp: &ObservablesInput) -> Result<Columns> {
             .get(&c.tap)
             .cloned()
             .ok_or_else(|| inp.profile.error(&format!("tap {} missing", c.tap)))?;
-        let mut coordination = vec![0u32; c.x.len()];
+        let n_grains = c.x.len();
+        if sr.len() != n_grains {
+            return Err(inp
+                .stress
+                .error(&format!("tap {}: {} rows for {n_grains} grains", c.tap, sr.len())));
+        }
+        if let Some(&g) = m.iter().find(|&&g| g as usize >= n_grains) {
+            return Err(inp
+                .layer
+                .error(&format!("tap {}: grain {g} out of range (N = {n_grains})", c.tap)));
+        }
+        let mut coordination = vec![0u32; n_grains];
         for k in contact_groups.get(&c.tap).cloned().unwrap_or(0..0) {
-            coordination[ci[k] as usize] += 1;
-            if cj[k] >= 0 {
-                coordination[cj[k] as usize] += 1;
+            let ids = [i64::from(ci[k]), cj[k]];
+            for id in ids.into_iter().filter(|&id| id >= 0) {
+                let slot = coordination.get_mut(id as usize).ok_or_else(|| {
+                    inp.contacts
+                        .error(&format!("row {k}: grain {id} out of range (N = {n_grains})"))
+                })?;
+                *slot += 1;
             }
         }
         let mean = |f: &dyn Fn(u32) -> f64| {
@@ -350,8 +365,26 @@ pub fn find_runs(root: &Path) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-/// Reads a stage input, naming the command that produces it when it is missing.
-pub fn input(dir: &Path, file: &str, schema: &arrow::datatypes::SchemaRef, producer: &str) -> Result<Table> {
+/// Reads the run table `file` of `dir` with its schema; when missing, the error names the command that
+/// produces it.
+pub fn input(dir: &Path, file: &str) -> Result<Table> {
+    let (schema, producer) = match file {
+        schema::CONFIGS_FILE => (schema::configs_schema(), "tapas simulate"),
+        schema::CONTACTS_FILE => (schema::contacts_schema(), "tapas simulate"),
+        schema::TAPS_FILE => (schema::taps_schema(), "tapas simulate"),
+        schema::SURFACE_FILE => (schema::surface_schema(), "tapas surface"),
+        schema::PROFILE_FILE => (schema::profile_schema(), "tapas surface"),
+        schema::STRESS_FILE => (schema::stress_schema(), "tapas stress"),
+        f if f.starts_with("layer_") => (schema::layer_schema(), "tapas layer"),
+        f if f.starts_with("voronoi_") => (schema::voronoi_schema(), "tapas voronoi"),
+        f if f.starts_with("observables_") => (schema::observables_schema(), "tapas observables"),
+        other => {
+            return Err(Error::Format {
+                path: dir.join(other),
+                what: "not a table of the data contract".into(),
+            });
+        }
+    };
     let path = dir.join(file);
     if !path.is_file() {
         return Err(Error::Format {
@@ -359,7 +392,7 @@ pub fn input(dir: &Path, file: &str, schema: &arrow::datatypes::SchemaRef, produ
             what: format!("input missing: produce it with `{producer}`"),
         });
     }
-    Table::read(&path, schema)
+    Table::read(&path, &schema)
 }
 
 /// Writes a stage's output next to its inputs with metadata: the stage, its parameters and inputs, and the

@@ -42,6 +42,10 @@ pub mod col {
     pub const SETTLE_STEPS: &str = "settle_steps";
     /// Whether the static criterion was met before the settling limit (Boolean).
     pub const REACHED_STATIC: &str = "reached_static";
+    /// Settle steps until the static criterion (phase 1) held.
+    pub const STATIC_STEPS: &str = "static_steps";
+    /// Whether translational plus rotational kinetic energy also fell below the threshold (phase 2).
+    pub const ROTATION_SETTLED: &str = "rotation_settled";
     /// Mean translational kinetic energy per grain at the stored state (Float64, m g d).
     pub const KE_TRANS: &str = "ke_trans";
     /// Mean rotational kinetic energy per grain at the stored state (Float64, m g d).
@@ -119,8 +123,12 @@ pub struct TapRow {
     pub cycle_steps: u64,
     /// Steps of the settling phase.
     pub settle_steps: u64,
+    /// Steps of the settling phase until the static criterion (phase 1) held.
+    pub static_steps: u64,
     /// Whether the static criterion was met.
     pub reached_static: bool,
+    /// Whether translational plus rotational kinetic energy also fell below the threshold.
+    pub rotation_settled: bool,
     /// Mean translational kinetic energy per grain at the stored state (m g d).
     pub ke_trans: f64,
     /// Mean rotational kinetic energy per grain at the stored state (m g d).
@@ -168,7 +176,9 @@ pub fn taps_schema() -> SchemaRef {
     fields.extend(f64_fields(&[col::GAMMA, col::AMPLITUDE, col::OMEGA]));
     fields.push(field(col::CYCLE_STEPS, DataType::UInt64));
     fields.push(field(col::SETTLE_STEPS, DataType::UInt64));
+    fields.push(field(col::STATIC_STEPS, DataType::UInt64));
     fields.push(field(col::REACHED_STATIC, DataType::Boolean));
+    fields.push(field(col::ROTATION_SETTLED, DataType::Boolean));
     fields.extend(f64_fields(&[
         col::KE_TRANS,
         col::KE_ROT,
@@ -239,8 +249,12 @@ pub fn taps_batch(rows: &[TapRow]) -> RecordBatch {
         f64s(rows, |r| r.omega),
         prim::<UInt64Type, _>(rows, |r| r.cycle_steps),
         prim::<UInt64Type, _>(rows, |r| r.settle_steps),
+        prim::<UInt64Type, _>(rows, |r| r.static_steps),
         Arc::new(BooleanArray::from_iter(
             rows.iter().map(|r| Some(r.reached_static)),
+        )),
+        Arc::new(BooleanArray::from_iter(
+            rows.iter().map(|r| Some(r.rotation_settled)),
         )),
         f64s(rows, |r| r.ke_trans),
         f64s(rows, |r| r.ke_rot),
@@ -322,7 +336,7 @@ mod tests {
 
     #[test]
     fn schemas_have_the_documented_columns() {
-        assert_eq!(taps_schema().fields().len(), 14);
+        assert_eq!(taps_schema().fields().len(), 16);
         assert_eq!(configs_schema().fields().len(), 5);
         assert_eq!(contacts_schema().fields().len(), 13);
         for s in [taps_schema(), configs_schema(), contacts_schema()] {

@@ -207,8 +207,10 @@ pub fn commented_default() -> String {
          # [model]: cell and contact law (paper Sec. II; model = \"quasi2d\" or \"planar\").\n\
          # [tap]: descending Γ ramp, taps per Γ, tap frequency [Hz], physical diameter d_phys [m] (sets ω),\n\
          #        step cap of a settle (a tap hitting it is flagged in taps.parquet).\n\
-         # [static]: static criterion (mean KE per grain < ke_threshold at `confirmations` checks\n\
-         #        `check_every` steps apart, with the walls carrying >= min_support of the weight).\n\
+         # [static]: static criterion: mean translational KE per grain < ke_threshold at `confirmations`\n\
+         #        checks `check_every` steps apart, with the walls carrying >= min_support of the weight; then,\n\
+         #        if include_rotation, up to rotation_grace_steps more until translational + rotational KE is\n\
+         #        below the threshold too (otherwise the tap is stored with rotation_settled = false).\n\
          # [prepare]: dilute random column and its settle cap.\n\n{body}"
     )
 }

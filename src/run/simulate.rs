@@ -20,7 +20,7 @@ use crate::run::checkpoint::{self, Checkpoint, Position};
 use crate::run::config::RunConfig;
 use crate::run::{atomic_write, tmp_path};
 use crate::sim::Engine;
-use crate::sim::pack::{random_column, settle};
+use crate::sim::pack::{SettleOutcome, random_column, settle};
 
 /// Name of the resolved configuration in a run directory.
 pub const RUN_TOML: &str = "run.toml";
@@ -55,6 +55,8 @@ pub struct Summary {
     pub steps: u64,
     /// Taps that hit the settle cap (flagged in taps.parquet).
     pub capped: u32,
+    /// Static taps whose rotational energy was still above the threshold after the grace steps.
+    pub spinning: u32,
     /// Wall seconds simulating.
     pub sim_seconds: f64,
     /// Wall seconds writing parts, checkpoints and the merged files.
@@ -184,26 +186,13 @@ pub fn simulate(
         let t0 = Instant::now();
         let pos = random_column(&cfg.model, cfg.n_grains, cfg.seed, cfg.prepare.area_fraction)?;
         let mut engine = Engine::new(cfg.model.clone(), &pos, cfg.threads)?;
-        let start = engine.step_index();
         let out = settle(
             &mut engine,
             &cfg.static_criterion,
             cfg.prepare.max_settle_steps,
             |_| {},
         )?;
-        let row = tap_row(
-            &engine,
-            0,
-            0,
-            0,
-            0.0,
-            0.0,
-            cfg.tap.omega(),
-            0,
-            engine.step_index() - start,
-            out.reached,
-            f64::NAN,
-        );
+        let row = tap_row(&engine, [0, 0, 0], [0.0, 0.0, cfg.tap.omega()], 0, &out, f64::NAN);
         summary.sim_seconds += t0.elapsed().as_secs_f64();
         summary.steps += out.steps;
         let next = Position {
@@ -241,6 +230,7 @@ pub fn simulate(
         store(dir, &cfg, &engine, &row, next, &mut summary)?;
         summary.taps += 1;
         summary.capped += u32::from(!row.reached_static);
+        summary.spinning += u32::from(row.reached_static && !row.rotation_settled);
         report(&Progress {
             row,
             done: next.taps_done,
@@ -275,40 +265,32 @@ fn run_tap(engine: &mut Engine, cfg: &RunConfig, gamma: f64, pos: Position) -> R
         zcm_max = zcm_max.max(engine.center_of_mass_z());
     }
     let cycle_steps = engine.step_index() - start;
-    let settle_start = engine.step_index();
     let out = settle(engine, &cfg.static_criterion, cfg.tap.max_settle_steps, |e| {
         zcm_max = zcm_max.max(e.center_of_mass_z());
     })?;
     engine.stop_drive();
+    let ids = [pos.taps_done, pos.gamma_index, pos.tap_in_gamma];
     Ok(tap_row(
         engine,
-        pos.taps_done,
-        pos.gamma_index,
-        pos.tap_in_gamma,
-        gamma,
-        amplitude,
-        omega,
+        ids,
+        [gamma, amplitude, omega],
         cycle_steps,
-        engine.step_index() - settle_start,
-        out.reached,
+        &out,
         zcm_max,
     ))
 }
 
-#[allow(clippy::too_many_arguments)]
+/// The taps-table row of the state just settled: `ids` = (tap, Γ index, tap within Γ), `drive` = (Γ, A, ω).
 fn tap_row(
     engine: &Engine,
-    tap: u32,
-    gamma_index: u32,
-    tap_in_gamma: u32,
-    gamma: f64,
-    amplitude: f64,
-    omega: f64,
+    ids: [u32; 3],
+    drive: [f64; 3],
     cycle_steps: u64,
-    settle_steps: u64,
-    reached_static: bool,
+    out: &SettleOutcome,
     zcm_max: f64,
 ) -> TapRow {
+    let [tap, gamma_index, tap_in_gamma] = ids;
+    let [gamma, amplitude, omega] = drive;
     let ke = engine.kinetic_energy();
     let zcm_rest = engine.center_of_mass_z();
     TapRow {
@@ -319,8 +301,10 @@ fn tap_row(
         amplitude,
         omega,
         cycle_steps,
-        settle_steps,
-        reached_static,
+        settle_steps: out.steps,
+        static_steps: out.steps_static,
+        reached_static: out.reached,
+        rotation_settled: out.rotation_settled,
         ke_trans: ke.translational,
         ke_rot: ke.rotational,
         zcm_rest,

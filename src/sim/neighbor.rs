@@ -181,14 +181,7 @@ impl NeighborList {
 
     /// Transposed index: for each j, the pairs (ascending) in which it is the second grain.
     fn index_reverse(&mut self, n: usize) {
-        self.rev_start.clear();
-        self.rev_start.resize(n + 1, 0);
-        for p in &self.pairs {
-            self.rev_start[p.j as usize + 1] += 1;
-        }
-        for g in 0..n {
-            self.rev_start[g + 1] += self.rev_start[g];
-        }
+        offsets(self.pairs.iter().map(|p| p.j as usize), n, &mut self.rev_start);
         self.rev_pairs.clear();
         self.rev_pairs.resize(self.pairs.len(), 0);
         self.grain_bin.clear();
@@ -206,14 +199,7 @@ impl NeighborList {
         self.pairs = pairs;
         self.reference = reference;
         self.builds = builds;
-        self.row_start.clear();
-        self.row_start.resize(n + 1, 0);
-        for p in &self.pairs {
-            self.row_start[p.i as usize + 1] += 1;
-        }
-        for g in 0..n {
-            self.row_start[g + 1] += self.row_start[g];
-        }
+        offsets(self.pairs.iter().map(|p| p.i as usize), n, &mut self.row_start);
         self.index_reverse(n);
     }
 
@@ -230,6 +216,18 @@ impl NeighborList {
     pub fn needs_rebuild(&self, max_disp_sq: f64) -> bool {
         let half_skin = 0.5 * (self.cutoff - super::params::DIAMETER);
         max_disp_sq > half_skin * half_skin
+    }
+}
+
+/// CSR offsets: `out[g]..out[g+1]` is the range of key g among `keys` (which need not be sorted).
+fn offsets(keys: impl Iterator<Item = usize>, n: usize, out: &mut Vec<u32>) {
+    out.clear();
+    out.resize(n + 1, 0);
+    for k in keys {
+        out[k + 1] += 1;
+    }
+    for g in 0..n {
+        out[g + 1] += out[g];
     }
 }
 

@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::engine::{Engine, KineticEnergy};
+use super::engine::Engine;
 use super::params::{DIAMETER, MASS, Model, Params, RADIUS};
 use crate::error::{Error, Result};
 
@@ -86,13 +86,23 @@ pub fn random_column(params: &Params, n: usize, seed: u64, area_fraction: f64) -
 }
 
 /// The static criterion: when it is checked and what must hold.
+///
+/// Two phases, as the LAMMPS reference input measures them. (1) Static: the cell at rest, the mean
+/// translational kinetic energy per grain below `ke_threshold` and the walls carrying at least `min_support`
+/// of the weight, at `confirmations` consecutive checks `check_every` steps apart. The geometry is then
+/// frozen. (2) If `include_rotation`, continue up to `rotation_grace_steps` until translational plus
+/// rotational energy is below the threshold too. A grain spinning about its contact normal feels no friction
+/// in this model and may never stop, so phase 2 can end without success: the configuration is then stored
+/// with `rotation_settled = false` instead of costing millions of steps.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct StaticCriterion {
     /// Threshold on the mean kinetic energy per grain [m g d] (paper: 1e-6).
     pub ke_threshold: f64,
-    /// Whether rotational kinetic energy counts (DESIGN: translational plus rotational).
+    /// Whether rotational kinetic energy must fall below the threshold too (phase 2).
     pub include_rotation: bool,
+    /// Steps phase 2 may take (LAMMPS reference input: 200 000).
+    pub rotation_grace_steps: u64,
     /// Steps between checks.
     pub check_every: u64,
     /// Consecutive passing checks required (2 with `check_every` = 100: the state must hold 100 steps later,
@@ -108,6 +118,7 @@ impl Default for StaticCriterion {
         StaticCriterion {
             ke_threshold: 1e-6,
             include_rotation: true,
+            rotation_grace_steps: 200_000,
             check_every: 100,
             confirmations: 2,
             min_support: 0.9,
@@ -116,22 +127,17 @@ impl Default for StaticCriterion {
 }
 
 impl StaticCriterion {
-    /// Whether the engine's current state passes one check: cell at rest, kinetic energy below the
-    /// threshold and the weight carried by the walls.
+    /// Whether the current state passes one phase-1 check: cell at rest, translational kinetic energy below
+    /// the threshold and the weight carried by the walls.
     pub fn holds(&self, engine: &Engine) -> bool {
-        let ke = engine.kinetic_energy();
-        self.energy(&ke) < self.ke_threshold
+        engine.kinetic_energy().translational < self.ke_threshold
             && self.support(engine) >= self.min_support
             && engine.drive().finished(engine.step_index())
     }
 
-    /// The kinetic energy the criterion compares.
-    pub fn energy(&self, ke: &KineticEnergy) -> f64 {
-        if self.include_rotation {
-            ke.total()
-        } else {
-            ke.translational
-        }
+    /// Whether the state also passes the phase-2 check (translational plus rotational energy).
+    pub fn holds_total(&self, engine: &Engine) -> bool {
+        engine.kinetic_energy().total() < self.ke_threshold && self.holds(engine)
     }
 
     /// Fraction of the bed's weight carried by the walls (base normal force plus the walls' vertical friction).
@@ -145,39 +151,79 @@ impl StaticCriterion {
 /// How a settle ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SettleOutcome {
-    /// Steps taken.
+    /// Steps taken in all.
     pub steps: u64,
-    /// Whether the criterion was met (false: the step cap was hit).
+    /// Steps until the phase-1 (static) criterion held.
+    pub steps_static: u64,
+    /// Whether phase 1 was met (false: the step cap was hit).
     pub reached: bool,
+    /// Whether the total kinetic energy fell below the threshold too (always true without phase 2).
+    pub rotation_settled: bool,
 }
 
-/// Integrates until `criterion` holds at `confirmations` consecutive checks, or `max_steps` are taken.
-/// `observe` is called at every check (e.g. for the flight's maximum height or a progress line).
+/// Runs checks every `check_every` steps until `test` holds at `confirmations` consecutive checks or
+/// `max_steps` are taken; returns (steps, success).
+fn run_until(
+    engine: &mut Engine,
+    c: &StaticCriterion,
+    max_steps: u64,
+    observe: &mut impl FnMut(&Engine),
+    test: impl Fn(&Engine) -> bool,
+) -> Result<(u64, bool)> {
+    let every = c.check_every.max(1);
+    let (mut passed, mut steps) = (0u32, 0u64);
+    while steps < max_steps {
+        let chunk = every.min(max_steps - steps);
+        engine.run(chunk)?;
+        steps += chunk;
+        observe(engine);
+        if test(engine) {
+            passed += 1;
+            if passed >= c.confirmations.max(1) {
+                return Ok((steps, true));
+            }
+        } else {
+            passed = 0;
+        }
+    }
+    Ok((steps, false))
+}
+
+/// Integrates until the static criterion holds (phase 1, at most `max_steps`), then, if asked, until the
+/// rotational energy has decayed too (phase 2, at most `rotation_grace_steps`). `observe` is called at every
+/// check (e.g. for the flight's maximum height).
 pub fn settle(
     engine: &mut Engine,
     criterion: &StaticCriterion,
     max_steps: u64,
     mut observe: impl FnMut(&Engine),
 ) -> Result<SettleOutcome> {
-    let every = criterion.check_every.max(1);
-    let mut passed = 0u32;
-    let mut steps = 0u64;
-    while steps < max_steps {
-        let chunk = every.min(max_steps - steps);
-        engine.run(chunk)?;
-        steps += chunk;
-        observe(engine);
-        if criterion.holds(engine) {
-            passed += 1;
-            if passed >= criterion.confirmations.max(1) {
-                return Ok(SettleOutcome { steps, reached: true });
-            }
-        } else {
-            passed = 0;
-        }
+    let (steps_static, reached) =
+        run_until(engine, criterion, max_steps, &mut observe, |e| criterion.holds(e))?;
+    if !reached || !criterion.include_rotation {
+        return Ok(SettleOutcome {
+            steps: steps_static,
+            steps_static,
+            reached,
+            rotation_settled: reached,
+        });
     }
+    if criterion.holds_total(engine) {
+        return Ok(SettleOutcome {
+            steps: steps_static,
+            steps_static,
+            reached,
+            rotation_settled: true,
+        });
+    }
+    let grace = criterion.rotation_grace_steps;
+    let (extra, rotation_settled) = run_until(engine, criterion, grace, &mut observe, |e| {
+        criterion.holds_total(e)
+    })?;
     Ok(SettleOutcome {
-        steps,
-        reached: false,
+        steps: steps_static + extra,
+        steps_static,
+        reached,
+        rotation_settled,
     })
 }
