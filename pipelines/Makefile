@@ -8,8 +8,10 @@ TAPAS := $(ROOT)/target/release/tapas
 OUT ?= $(ROOT)/pipelines/runs
 JOBS ?= 2
 
-# Layer of analysis (the paper's Sec. III D defaults).
-DEPTH ?= 10
+# Layer of analysis. The paper's (Sec. III D) is D = 10, T = 3; the demo's columns (h = 15, 18, about 14 and
+# 17 d tall) leave no bed beneath a layer 13 d down, so the demo measures 5 d below the surface (as the
+# paper's Fig. 2 layer). Override with `make DEPTH=10`.
+DEPTH ?= 5
 THICKNESS ?= 3
 MARGIN ?= 2
 LAYER := D$(DEPTH)_T$(THICKNESS)_M$(MARGIN)
