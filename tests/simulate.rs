@@ -227,9 +227,22 @@ fn killed_and_resumed_run_gives_identical_files() {
         let b = std::fs::read(out.join(f)).unwrap();
         assert!(a == b, "{f} differs after kill and resume");
     }
-    // Resuming a complete run does nothing.
+    // Resuming a complete run does nothing but clear parts a crash after the last merge left behind.
+    std::fs::create_dir_all(out.join("parts")).unwrap();
+    std::fs::write(out.join("parts").join("taps-000003.parquet"), b"stale").unwrap();
     let o = tapas(&["simulate", "--resume", out.to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("run already complete"));
+    assert!(!out.join("parts").exists());
+    // A start interrupted right after run.toml is resumed by the campaign logic, not refused.
+    let fresh = dir.join("fresh");
+    std::fs::create_dir_all(&fresh).unwrap();
+    std::fs::copy(out.join("run.toml"), fresh.join("run.toml")).unwrap();
+    let o = tapas(&["simulate", "--resume", fresh.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        std::fs::read(fresh.join("configs.parquet")).unwrap()
+            == std::fs::read(out.join("configs.parquet")).unwrap()
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

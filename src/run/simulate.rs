@@ -133,8 +133,9 @@ fn prepare_dir(dir: &Path, cfg: &RunConfig, mode: Mode) -> Result<()> {
         }
         _ => {}
     }
-    let parts = dir.join(PARTS_DIR);
-    std::fs::create_dir_all(&parts).map_err(|e| Error::io(&parts, e))?;
+    // run.toml first: a directory holding anything of ours then always holds run.toml, so an
+    // interrupted start is resumed, never mistaken for a foreign non-empty directory.
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let text = format!(
         "tapas_version = \"{}\"\n{}",
         env!("CARGO_PKG_VERSION"),
@@ -167,6 +168,11 @@ pub fn simulate(
     };
     let mut summary = Summary::default();
     if mode == Mode::Resume && is_complete(dir) {
+        // A crash between the last merge and the removal of the parts leaves them behind.
+        let parts = dir.join(PARTS_DIR);
+        if parts.exists() {
+            std::fs::remove_dir_all(&parts).map_err(|e| Error::io(&parts, e))?;
+        }
         summary.already_complete = true;
         return Ok(summary);
     }
