@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use arrow::array::{Array, BooleanArray, Float64Array, Int64Array, RecordBatch, UInt32Array};
-use tapas::io::parquet::{read_batches, read_metadata};
+use tapas::io::parquet::read_metadata;
 use tapas::io::schema::{self, col};
+use tapas::io::table::Table;
 
 const TAPAS: &str = env!("CARGO_BIN_EXE_tapas");
 
@@ -32,28 +32,16 @@ fn tapas(args: &[&str]) -> std::process::Output {
     Command::new(TAPAS).args(args).output().unwrap()
 }
 
-fn f64s(b: &RecordBatch, name: &str) -> Vec<f64> {
-    let a = b
-        .column_by_name(name)
-        .unwrap()
-        .as_any()
-        .downcast_ref::<Float64Array>()
-        .unwrap();
-    a.values().to_vec()
-}
-fn u32s(b: &RecordBatch, name: &str) -> Vec<u32> {
-    let a = b
-        .column_by_name(name)
-        .unwrap()
-        .as_any()
-        .downcast_ref::<UInt32Array>()
-        .unwrap();
-    a.values().to_vec()
+fn f64s(t: &Table, name: &str) -> Vec<f64> {
+    t.f64(name).unwrap().to_vec()
 }
 
-fn concat(path: &Path, schema: arrow::datatypes::SchemaRef) -> RecordBatch {
-    let batches = read_batches(path, &schema).unwrap();
-    arrow::compute::concat_batches(&schema, &batches).unwrap()
+fn u32s(t: &Table, name: &str) -> Vec<u32> {
+    t.u32(name).unwrap().to_vec()
+}
+
+fn concat(path: &Path, schema: arrow::datatypes::SchemaRef) -> Table {
+    Table::read(path, &schema).unwrap()
 }
 
 fn run_small(dir: &Path) {
@@ -87,22 +75,16 @@ fn small_run_stores_static_balanced_configurations() {
     }
     assert!(!run.join("parts").exists(), "parts left behind");
     let taps = concat(&run.join(schema::TAPS_FILE), schema::taps_schema());
-    assert_eq!(taps.num_rows(), 7);
+    assert_eq!(taps.len(), 7);
     assert_eq!(u32s(&taps, col::TAP), (0..7).collect::<Vec<u32>>());
     assert_eq!(f64s(&taps, col::GAMMA), vec![0.0, 8.0, 8.0, 8.0, 4.0, 4.0, 4.0]);
-    let reached = taps
-        .column_by_name(col::REACHED_STATIC)
-        .unwrap()
-        .as_any()
-        .downcast_ref::<BooleanArray>()
-        .unwrap();
-    assert_eq!(reached.true_count(), 7, "every tap reached the static criterion");
-    let spun = taps
-        .column_by_name(col::ROTATION_SETTLED)
-        .unwrap()
-        .as_any()
-        .downcast_ref::<BooleanArray>()
-        .unwrap();
+    let reached = taps.bools(col::REACHED_STATIC).unwrap();
+    assert_eq!(
+        reached.iter().filter(|r| **r).count(),
+        7,
+        "every tap reached the static criterion"
+    );
+    let spun = taps.bools(col::ROTATION_SETTLED).unwrap();
     for (k, (t, r)) in f64s(&taps, col::KE_TRANS)
         .iter()
         .zip(f64s(&taps, col::KE_ROT))
@@ -110,7 +92,7 @@ fn small_run_stores_static_balanced_configurations() {
     {
         assert!(*t < 1e-6, "stored state {k} has translational KE {t}");
         assert!(
-            !spun.value(k) || t + r < 1e-6,
+            !spun[k] || t + r < 1e-6,
             "state {k} flagged settled with total KE {}",
             t + r
         );
@@ -121,23 +103,16 @@ fn small_run_stores_static_balanced_configurations() {
     assert_eq!(zm[0], zr[0]);
 
     let configs = concat(&run.join(schema::CONFIGS_FILE), schema::configs_schema());
-    assert_eq!(configs.num_rows(), 700);
+    assert_eq!(configs.len(), 700);
     let contacts = concat(&run.join(schema::CONTACTS_FILE), schema::contacts_schema());
     // Force balance per grain: Σ contact forces + m g = 0 to the residual vibration of a state with KE < 1e-6.
     let tap = u32s(&contacts, col::TAP);
     let i = u32s(&contacts, col::I);
-    let j = contacts
-        .column_by_name(col::J)
-        .unwrap()
-        .as_any()
-        .downcast_ref::<Int64Array>()
-        .unwrap()
-        .values()
-        .to_vec();
+    let j = contacts.i64(col::J).unwrap().to_vec();
     let f = [col::FNX, col::FNY, col::FNZ].map(|c| f64s(&contacts, c));
     let t = [col::FTX, col::FTY, col::FTZ].map(|c| f64s(&contacts, c));
     let mut net = vec![[0.0f64; 3]; 700];
-    for k in 0..contacts.num_rows() {
+    for k in 0..contacts.len() {
         let force = [f[0][k] + t[0][k], f[1][k] + t[1][k], f[2][k] + t[2][k]];
         let gi = tap[k] as usize * 100 + i[k] as usize;
         for a in 0..3 {

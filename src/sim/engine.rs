@@ -196,8 +196,8 @@ impl Engine {
             pool,
             scratch: Vec::with_capacity(n),
         };
+        // Builds the neighbour list once; the first force evaluation uses it.
         engine.check_pair_overlaps()?;
-        engine.rebuild();
         engine.compute_forces(false);
         Ok(engine)
     }
