@@ -1,63 +1,118 @@
 # Pipelines chaining the tapas stages. Run from the repository root: make -C pipelines <target>.
-# Every stage target depends on the files it reads, so editing a layer parameter re-runs only the stages
-# downstream of the layer. Stored runs are re-analysed without re-simulating.
+#
+#   make -C pipelines demo            the demo campaign → every stage → ensemble → figures (the main job)
+#   make -C pipelines paper -j 16     the paper-scale campaign (paper.toml), realizations in parallel
+#   make -C pipelines sample          re-analyse the committed sample campaign in data/ (no simulation)
+#   make -C pipelines bench           engine and analysis-chain benchmarks
+#
+# Every stage is a target whose inputs are files of one run (or, for ensemble and plot, of the tree), so
+# `make -j N` runs N realizations at once, and editing a layer parameter (DEPTH=…) re-runs only the layer
+# and what depends on it: stored runs are re-analysed without re-simulating.
 
 CARGO ?= cargo
 ROOT := $(abspath ..)
 TAPAS := $(ROOT)/target/release/tapas
 OUT ?= $(ROOT)/pipelines/runs
-JOBS ?= 2
 
-# Layer of analysis. The paper's (Sec. III D) is D = 10, T = 3; the demo's columns (h = 15, 18, about 14 and
-# 17 d tall) leave no bed beneath a layer 13 d down, so the demo measures 5 d below the surface (as the
-# paper's Fig. 2 layer). Override with `make DEPTH=10`.
-DEPTH ?= 5
+.PHONY: demo paper sample campaign build bench clean
+.DELETE_ON_ERROR:
+.SECONDARY:
+
+# ---- what to run --------------------------------------------------------------------------------------
+# The demo's columns (h = 15, 18; about 14 and 17 d tall) leave no bed beneath the paper's 10 d + 3 d layer,
+# so the demo measures means 5 d below the surface (as the paper's Fig. 2 layer) and fluctuations in a
+# 3 d + 8 d layer. The paper-scale target uses the paper's layers (Sec. III D): D = 10, T = 3 and T = 15.
+demo:
+	$(MAKE) campaign CAMPAIGN=demo.toml NAME=demo DEPTH=5 THICKNESS=3 FDEPTH=3 FTHICKNESS=8 K_AVG=4
+
+paper:
+	$(MAKE) campaign CAMPAIGN=paper.toml NAME=paper DEPTH=10 THICKNESS=3 FDEPTH=10 FTHICKNESS=15 K_AVG=100
+
+# The committed sample (made by `make sample-make`, see data/README.md): analysis and figures only.
+# It is copied first, so the derived files land in $(OUT), not in the repository.
+sample: $(TAPAS)
+	mkdir -p $(OUT)/sample
+	test -d $(OUT)/sample/tree || cp -r $(ROOT)/data/sample/tree $(OUT)/sample/tree
+	$(MAKE) analysis NAME=sample DEPTH=5 THICKNESS=3 FDEPTH=3 FTHICKNESS=8 K_AVG=4
+
+# ---- one campaign -------------------------------------------------------------------------------------
+CAMPAIGN ?= demo.toml
+NAME ?= demo
+TREE ?= $(OUT)/$(NAME)/tree
+FIGURES ?= $(OUT)/$(NAME)/figures
+DEPTH ?= 10
 THICKNESS ?= 3
+FDEPTH ?= 10
+FTHICKNESS ?= 15
 MARGIN ?= 2
+K_AVG ?= 100
 LAYER := D$(DEPTH)_T$(THICKNESS)_M$(MARGIN)
-
-DEMO := $(OUT)/demo
-STAMP := $(DEMO)/.stamps
-
-.PHONY: demo build bench clean
-
-# The main job: simulate the demo campaign, then every analysis stage over the whole tree.
-demo: $(STAMP)/observables-$(LAYER)
-	@echo "demo: campaign and analysis in $(DEMO) (layer $(LAYER))"
+FLAYER := D$(FDEPTH)_T$(FTHICKNESS)_M$(MARGIN)
+LAYERS := $(sort $(LAYER) $(FLAYER))
 
 build: $(TAPAS)
 
 $(TAPAS): $(wildcard $(ROOT)/src/*.rs $(ROOT)/src/*/*.rs) $(ROOT)/Cargo.toml
 	cd $(ROOT) && $(CARGO) build --release
 
-$(STAMP)/campaign: demo.toml $(TAPAS)
-	mkdir -p $(STAMP)
-	$(TAPAS) campaign --config demo.toml --out $(DEMO)/tree --jobs $(JOBS)
-	touch $@
+# Runs of the campaign, listed by tapas itself (after the build: hence the recursive make).
+campaign: $(TAPAS)
+	$(MAKE) analysis RUNS="$$($(TAPAS) campaign --config $(CAMPAIGN) --out $(TREE) --list | tr '\n' ' ')"
 
-$(STAMP)/surface: $(STAMP)/campaign
-	$(TAPAS) surface $(DEMO)/tree
-	touch $@
+RUNS ?= $(patsubst $(TREE)/%/taps.parquet,%,$(shell find $(TREE) -name taps.parquet 2>/dev/null))
+RUN_DIRS := $(addprefix $(TREE)/,$(RUNS))
+OBSERVABLES := $(foreach l,$(LAYERS),$(addsuffix /observables_$(l).parquet,$(RUN_DIRS)))
+ENSEMBLES := $(foreach l,$(LAYERS),$(TREE)/ensemble_$(l).parquet)
 
-$(STAMP)/stress: $(STAMP)/campaign
-	$(TAPAS) stress $(DEMO)/tree
-	touch $@
+analysis: $(FIGURES)/.done
 
-$(STAMP)/layer-$(LAYER): $(STAMP)/surface
-	$(TAPAS) layer $(DEMO)/tree --depth $(DEPTH) --thickness $(THICKNESS) --wall-margin $(MARGIN)
-	touch $@
+# One realization: resumable (a killed run continues from its checkpoint when make is re-run).
+$(TREE)/%/taps.parquet: | $(TAPAS)
+	$(TAPAS) campaign --config $(CAMPAIGN) --out $(TREE) --only $* --jobs 1
 
-$(STAMP)/voronoi-$(LAYER): $(STAMP)/layer-$(LAYER)
-	$(TAPAS) voronoi $(DEMO)/tree --layer $(LAYER)
-	touch $@
+$(TREE)/%/surface.parquet: $(TREE)/%/taps.parquet
+	$(TAPAS) surface $(TREE)/$*
 
-$(STAMP)/observables-$(LAYER): $(STAMP)/voronoi-$(LAYER) $(STAMP)/stress
-	$(TAPAS) observables $(DEMO)/tree --layer $(LAYER)
-	touch $@
+$(TREE)/%/stress.parquet: $(TREE)/%/taps.parquet
+	$(TAPAS) stress $(TREE)/$*
 
+# Layer files carry their parameters in their names (D…_T…_M…), so two definitions live side by side.
+$(TREE)/%/layer_$(LAYER).parquet: $(TREE)/%/surface.parquet
+	$(TAPAS) layer $(TREE)/$* --depth $(DEPTH) --thickness $(THICKNESS) --wall-margin $(MARGIN)
+
+ifneq ($(FLAYER),$(LAYER))
+$(TREE)/%/layer_$(FLAYER).parquet: $(TREE)/%/surface.parquet
+	$(TAPAS) layer $(TREE)/$* --depth $(FDEPTH) --thickness $(FTHICKNESS) --wall-margin $(MARGIN)
+endif
+
+$(TREE)/%/voronoi_$(LAYER).parquet: $(TREE)/%/layer_$(LAYER).parquet
+	$(TAPAS) voronoi $(TREE)/$* --layer $(LAYER)
+
+$(TREE)/%/observables_$(LAYER).parquet: $(TREE)/%/voronoi_$(LAYER).parquet $(TREE)/%/stress.parquet
+	$(TAPAS) observables $(TREE)/$* --layer $(LAYER)
+
+ifneq ($(FLAYER),$(LAYER))
+$(TREE)/%/voronoi_$(FLAYER).parquet: $(TREE)/%/layer_$(FLAYER).parquet
+	$(TAPAS) voronoi $(TREE)/$* --layer $(FLAYER)
+
+$(TREE)/%/observables_$(FLAYER).parquet: $(TREE)/%/voronoi_$(FLAYER).parquet $(TREE)/%/stress.parquet
+	$(TAPAS) observables $(TREE)/$* --layer $(FLAYER)
+endif
+
+$(TREE)/ensemble_%.parquet: $(foreach d,$(RUN_DIRS),$(d)/observables_%.parquet)
+	$(TAPAS) ensemble $(TREE) --layer $* --k-avg $(K_AVG) > $(TREE)/ensemble_$*.txt
+	@cat $(TREE)/ensemble_$*.txt
+
+$(FIGURES)/.done: $(ENSEMBLES)
+	$(TAPAS) plot $(TREE) --layer $(LAYER) --fluct-layer $(FLAYER) --out $(FIGURES)
+	touch $@
+	@echo "figures in $(FIGURES)"
+
+# ---- benchmarks ---------------------------------------------------------------------------------------
 $(OUT)/bench.txt: $(TAPAS)
 	mkdir -p $(OUT)
 	$(TAPAS) bench > $@.tmp && mv $@.tmp $@
+	$(TAPAS) bench-chain --dir $(OUT)/bench-chain >> $@.tmp2 && cat $@.tmp2 >> $@ && rm $@.tmp2
 
 bench: $(OUT)/bench.txt
 	@cat $<

@@ -7,14 +7,18 @@ use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand};
 
+use crate::analysis::collapse::{CollapseRow, collapse};
+use crate::analysis::ensemble::{EnsembleParams, ensemble};
 use crate::analysis::layer::LayerParams;
 use crate::analysis::stages::{
-    ObservablesInput, find_runs, input, layer_stage, observables_stage, output, stress_stage, surface_stage,
-    voronoi_stage,
+    find_runs, layer_run, observables_run, stress_run, surface_run, voronoi_run, width_of,
 };
 use crate::analysis::surface::SurfaceParams;
 use crate::bench;
+use crate::io::parquet::write_table;
 use crate::io::schema;
+use crate::plot::figures;
+use crate::plot::load::{config_picture, read_ensemble};
 use crate::run::campaign::{CampaignConfig, run_campaign};
 use crate::run::config::{RunConfig, commented_default};
 use crate::run::simulate::{Mode, Progress, simulate};
@@ -33,6 +37,9 @@ pub struct Cli {
 pub enum Command {
     /// Engine throughput (particle-steps per second) on settled packs, at rest and during a tap.
     Bench(BenchArgs),
+    /// Seconds per analysis stage over a stored campaign (default 10 runs × 1000 configurations × 2000
+    /// grains), 1 and 2 threads side by side, and the Voronoi tessellation of 100 000 points.
+    BenchChain(BenchChainArgs),
     /// One realization: pour, settle, then the descending Γ ramp; every static configuration to Parquet.
     Simulate(SimulateArgs),
     /// Sizes × realizations into a hive-partitioned tree; skips finished runs, resumes unfinished ones.
@@ -49,6 +56,43 @@ pub enum Command {
     Stress(PathArg),
     /// One row per configuration: N_a, φ_conf, Tr Σ, Σ components, z_cm, roughness, coordination.
     Observables(LayerRef),
+    /// Campaign statistics: realization and ensemble averages, √N_a-scaled fluctuations, ε, collapse
+    /// metric (realizations_NAME, ensemble_NAME, collapse_NAME .parquet at the tree's root).
+    Ensemble(EnsembleArgs),
+    /// Figures (SVG and PNG) from the ensemble tables: the paper's Figs. 2–8.
+    Plot(PlotArgs),
+}
+
+/// Flags of `tapas ensemble`.
+#[derive(Debug, Args)]
+pub struct EnsembleArgs {
+    /// Campaign tree (L=…/h=…/realization=…/).
+    pub path: PathBuf,
+    /// Layer definition whose observables are averaged.
+    #[arg(long, default_value = "D10_T3_M2")]
+    pub layer: String,
+    /// Configurations averaged per realization and Γ: the last K_avg at that Γ (the paper: 100).
+    #[arg(long, default_value_t = 100)]
+    pub k_avg: u32,
+    /// Abscissae sampled on the common range of the h-curves by the collapse metric.
+    #[arg(long, default_value_t = 50)]
+    pub samples: usize,
+}
+
+/// Flags of `tapas plot`.
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// Campaign tree holding the ensemble tables.
+    pub path: PathBuf,
+    /// Layer of the means (φ, Tr Σ).
+    #[arg(long, default_value = "D10_T3_M2")]
+    pub layer: String,
+    /// Layer of the fluctuations (the paper: 15 d thick); default: --layer.
+    #[arg(long)]
+    pub fluct_layer: Option<String>,
+    /// Output directory (default: PATH/figures).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// A run directory or a campaign tree (every complete run below it is processed).
@@ -147,6 +191,13 @@ pub struct CampaignArgs {
     /// Realizations run at a time (default: the number of cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Print the partition of every run (`L=…/h=…/realization=…`), one per line, and exit.
+    #[arg(long)]
+    pub list: bool,
+    /// Run only this partition (as printed by --list); lets make or a scheduler run realizations as
+    /// separate jobs.
+    #[arg(long)]
+    pub only: Option<PathBuf>,
 }
 
 /// Flags of `tapas bench`.
@@ -163,10 +214,34 @@ pub struct BenchArgs {
     pub quick: bool,
 }
 
+/// Flags of `tapas bench-chain`.
+#[derive(Debug, Args)]
+pub struct BenchChainArgs {
+    /// Where the benchmark campaign is written (reused when complete).
+    #[arg(long, default_value = "target/bench-chain")]
+    pub dir: PathBuf,
+    /// Runs in the campaign.
+    #[arg(long, default_value_t = 10)]
+    pub runs: usize,
+    /// Configurations per run.
+    #[arg(long, default_value_t = 1000)]
+    pub configs: usize,
+    /// Grains per configuration.
+    #[arg(long, default_value_t = 2000)]
+    pub grains: usize,
+    /// Cell width (d).
+    #[arg(long, default_value_t = 53.3)]
+    pub width: f64,
+    /// Thread counts timed, side by side.
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    pub threads: Vec<usize>,
+}
+
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Bench(a) => run_bench(&a),
+        Command::BenchChain(a) => run_bench_chain(&a),
         Command::Simulate(a) => run_simulate(&a),
         Command::Campaign(a) => run_campaign_cmd(&a),
         Command::InitConfig => {
@@ -178,21 +253,35 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Voronoi(a) => stage_voronoi(&a),
         Command::Stress(a) => stage_stress(&a),
         Command::Observables(a) => stage_observables(&a),
+        Command::Ensemble(a) => stage_ensemble(&a),
+        Command::Plot(a) => stage_plot(&a),
     }
 }
 
-/// Runs `f` on every complete run under `path`, printing one line per run.
-fn each_run(path: &Path, stage: &str, f: impl Fn(&Path) -> crate::Result<()>) -> anyhow::Result<()> {
-    for dir in find_runs(path)? {
-        let t0 = Instant::now();
-        f(&dir)?;
-        eprintln!("{stage}: {} ({:.2} s)", dir.display(), t0.elapsed().as_secs_f64());
-    }
+/// Runs `f` on every complete run under `path`, runs in parallel (rayon), printing one line per run;
+/// the first error in run order is returned.
+fn each_run(path: &Path, stage: &str, f: impl Fn(&Path) -> crate::Result<()> + Sync) -> anyhow::Result<()> {
+    use rayon::prelude::*;
+    let t0 = Instant::now();
+    let runs = find_runs(path)?;
+    let results: Vec<crate::Result<()>> = runs
+        .par_iter()
+        .map(|dir| {
+            let t = Instant::now();
+            let r = f(dir);
+            if r.is_ok() {
+                eprintln!("{stage}: {} ({:.2} s)", dir.display(), t.elapsed().as_secs_f64());
+            }
+            r
+        })
+        .collect();
+    results.into_iter().collect::<crate::Result<Vec<()>>>()?;
+    eprintln!(
+        "{stage}: {} run(s) in {:.2} s",
+        runs.len(),
+        t0.elapsed().as_secs_f64()
+    );
     Ok(())
-}
-
-fn width_of(dir: &Path) -> crate::Result<f64> {
-    Ok(crate::run::simulate::read_run_config(dir)?.model.width)
 }
 
 fn stage_surface(a: &SurfaceArgs) -> anyhow::Result<()> {
@@ -202,30 +291,7 @@ fn stage_surface(a: &SurfaceArgs) -> anyhow::Result<()> {
         smooth_width: a.smooth_width,
     };
     p.validate()?;
-    each_run(&a.path, "surface", |dir| {
-        let configs = input(dir, schema::CONFIGS_FILE)?;
-        let (depths, profile) = surface_stage(&configs, width_of(dir)?, &p)?;
-        let params = format!("{p:?}");
-        let inputs = [schema::CONFIGS_FILE];
-        output(
-            dir,
-            schema::SURFACE_FILE,
-            schema::surface_schema(),
-            depths,
-            "surface",
-            &params,
-            &inputs,
-        )?;
-        output(
-            dir,
-            schema::PROFILE_FILE,
-            schema::profile_schema(),
-            profile,
-            "profile",
-            &params,
-            &inputs,
-        )
-    })
+    each_run(&a.path, "surface", |dir| surface_run(dir, &p))
 }
 
 fn stage_layer(a: &LayerArgs) -> anyhow::Result<()> {
@@ -235,101 +301,169 @@ fn stage_layer(a: &LayerArgs) -> anyhow::Result<()> {
         wall_margin: a.wall_margin,
     };
     p.validate()?;
-    let name = a
-        .name
-        .clone()
-        .unwrap_or_else(|| format!("D{}_T{}_M{}", a.depth, a.thickness, a.wall_margin));
-    each_run(&a.path, "layer", |dir| {
-        let configs = input(dir, schema::CONFIGS_FILE)?;
-        let surf = input(dir, schema::SURFACE_FILE)?;
-        let cols = layer_stage(&configs, &surf, width_of(dir)?, &p)?;
-        let inputs = [schema::CONFIGS_FILE, schema::SURFACE_FILE];
-        output(
-            dir,
-            &schema::layer_file(&name),
-            schema::layer_schema(),
-            cols,
-            "layer",
-            &format!("{p:?}"),
-            &inputs,
-        )
-    })
+    let name = a.name.clone().unwrap_or_else(|| p.default_name());
+    each_run(&a.path, "layer", |dir| layer_run(dir, &p, &name))
 }
 
 fn stage_voronoi(a: &LayerRef) -> anyhow::Result<()> {
-    let layer_file = schema::layer_file(&a.layer);
-    each_run(&a.path, "voronoi", |dir| {
-        let configs = input(dir, schema::CONFIGS_FILE)?;
-        let layer = input(dir, &layer_file)?;
-        let cols = voronoi_stage(&configs, &layer)?;
-        let inputs = [schema::CONFIGS_FILE, layer_file.as_str()];
-        output(
-            dir,
-            &schema::voronoi_file(&a.layer),
-            schema::voronoi_schema(),
-            cols,
-            "voronoi",
-            &a.layer,
-            &inputs,
-        )
-    })
+    each_run(&a.path, "voronoi", |dir| voronoi_run(dir, &a.layer))
 }
 
 fn stage_stress(a: &PathArg) -> anyhow::Result<()> {
-    each_run(&a.path, "stress", |dir| {
-        let configs = input(dir, schema::CONFIGS_FILE)?;
-        let contacts = input(dir, schema::CONTACTS_FILE)?;
-        let cols = stress_stage(&configs, &contacts)?;
-        let inputs = [schema::CONFIGS_FILE, schema::CONTACTS_FILE];
-        output(
-            dir,
-            schema::STRESS_FILE,
-            schema::stress_schema(),
-            cols,
-            "stress",
-            "literal sign",
-            &inputs,
-        )
-    })
+    each_run(&a.path, "stress", stress_run)
 }
 
 fn stage_observables(a: &LayerRef) -> anyhow::Result<()> {
-    let (layer_file, voronoi_file) = (schema::layer_file(&a.layer), schema::voronoi_file(&a.layer));
-    each_run(&a.path, "observables", |dir| {
-        let configs = input(dir, schema::CONFIGS_FILE)?;
-        let contacts = input(dir, schema::CONTACTS_FILE)?;
-        let profile = input(dir, schema::PROFILE_FILE)?;
-        let layer = input(dir, &layer_file)?;
-        let voronoi = input(dir, &voronoi_file)?;
-        let stress = input(dir, schema::STRESS_FILE)?;
-        let inp = ObservablesInput {
-            configs: &configs,
-            contacts: &contacts,
-            profile: &profile,
-            layer: &layer,
-            voronoi: &voronoi,
-            stress: &stress,
-        };
-        let cols = observables_stage(&inp)?;
-        let inputs = [
-            schema::CONFIGS_FILE,
-            schema::CONTACTS_FILE,
-            schema::PROFILE_FILE,
-            layer_file.as_str(),
-            voronoi_file.as_str(),
-            schema::STRESS_FILE,
-        ];
-        let file = schema::observables_file(&a.layer);
-        output(
-            dir,
-            &file,
-            schema::observables_schema(),
-            cols,
-            "observables",
-            &a.layer,
-            &inputs,
-        )
-    })
+    each_run(&a.path, "observables", |dir| observables_run(dir, &a.layer))
+}
+
+fn stage_ensemble(a: &EnsembleArgs) -> anyhow::Result<()> {
+    let t0 = Instant::now();
+    let p = EnsembleParams {
+        layer: a.layer.clone(),
+        k_avg: a.k_avg,
+    };
+    let out = ensemble(&a.path, &p)?;
+    for w in &out.warnings {
+        eprintln!("ensemble: warning: {w}");
+    }
+    let (collapse_rows, notes) = collapse(&out.rows, a.samples);
+    for n in &notes {
+        eprintln!("ensemble: note: {n}");
+    }
+    let params = format!("layer={} k_avg={} samples={}", a.layer, a.k_avg, a.samples);
+    let inputs = format!("{},{}", schema::observables_file(&a.layer), schema::TAPS_FILE);
+    let meta = |table: &str| {
+        vec![
+            ("tapas.table".to_string(), table.to_string()),
+            ("tapas.stage_params".to_string(), params.clone()),
+            ("tapas.stage_inputs".to_string(), inputs.clone()),
+            ("tapas.warnings".to_string(), out.warnings.join("\n")),
+        ]
+    };
+    let write = |file: String, s: arrow::datatypes::SchemaRef, cols, table: &str| -> anyhow::Result<()> {
+        let batch = schema::batch_from(s.clone(), cols)?;
+        write_table(&a.path.join(file), s, &meta(table), &[batch])?;
+        Ok(())
+    };
+    write(
+        schema::realizations_file(&a.layer),
+        schema::realizations_schema(),
+        out.realizations.clone(),
+        "realizations",
+    )?;
+    write(
+        schema::ensemble_file(&a.layer),
+        schema::ensemble_schema(),
+        out.ensemble.clone(),
+        "ensemble",
+    )?;
+    write(
+        schema::collapse_file(&a.layer),
+        schema::collapse_schema(),
+        collapse_columns(&collapse_rows),
+        "collapse",
+    )?;
+    println!(
+        "{:>6} {:>4} {:>6} {:>7} {:>3} {:>6} {:>15} {:>15} {:>13} {:>15}",
+        "L", "h", "Γ", "ε(Eq.2)", "R", "N_a", "φ ± sd", "−TrΣ ± sd", "Δφ√N_a", "ε measured"
+    );
+    for r in &out.rows {
+        println!(
+            "{:>6} {:>4} {:>6} {:>7.3} {:>3} {:>6.1} {:>8.4} ± {:<6.4} {:>7.2} ± {:<5.2} {:>6.3} ± {:<4.3} {:>7.2} ± {:<5.2}",
+            r.width,
+            r.height,
+            r.gamma,
+            r.eps_eq2,
+            r.realizations,
+            r.n_a,
+            r.phi.mean,
+            r.phi.err,
+            -r.tr.mean,
+            r.tr.err,
+            r.dphi_sqrt_na.mean,
+            r.dphi_sqrt_na.err,
+            r.eps_measured.mean,
+            r.eps_measured.err
+        );
+    }
+    println!(
+        "\ncollapse of the h-curves (mean max−min spread on the common range; ratio < 1: within error bars)"
+    );
+    println!(
+        "{:>6} {:>9} {:>13} {:>3} {:>17} {:>10} {:>10} {:>7}",
+        "L", "observable", "axis", "h's", "range", "spread", "mean err", "ratio"
+    );
+    for c in &collapse_rows {
+        println!(
+            "{:>6} {:>9} {:>13} {:>3} {:>8.3}–{:<8.3} {:>10.5} {:>10.5} {:>7}",
+            c.width,
+            c.observable,
+            c.axis,
+            c.curves,
+            c.x_lo,
+            c.x_hi,
+            c.spread,
+            c.mean_err,
+            if c.mean_err > 0.0 {
+                format!("{:.2}", c.spread / c.mean_err)
+            } else {
+                "–".into()
+            }
+        );
+    }
+    eprintln!(
+        "ensemble: {} rows, {} collapse rows, {} warnings ({:.2} s)",
+        out.rows.len(),
+        collapse_rows.len(),
+        out.warnings.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+fn collapse_columns(rows: &[CollapseRow]) -> Vec<schema::ColumnData> {
+    use schema::ColumnData::{F64, Str, U32};
+    vec![
+        F64(rows.iter().map(|r| r.width).collect()),
+        Str(rows.iter().map(|r| r.observable.to_string()).collect()),
+        Str(rows.iter().map(|r| r.axis.to_string()).collect()),
+        U32(rows.iter().map(|r| r.curves).collect()),
+        F64(rows.iter().map(|r| r.x_lo).collect()),
+        F64(rows.iter().map(|r| r.x_hi).collect()),
+        F64(rows.iter().map(|r| r.spread).collect()),
+        F64(rows.iter().map(|r| r.mean_err).collect()),
+    ]
+}
+
+fn stage_plot(a: &PlotArgs) -> anyhow::Result<()> {
+    let t0 = Instant::now();
+    let out = a.out.clone().unwrap_or_else(|| a.path.join("figures"));
+    let means = read_ensemble(&a.path.join(schema::ensemble_file(&a.layer)))?;
+    let fl = a.fluct_layer.as_deref().unwrap_or(&a.layer);
+    let fluct = read_ensemble(&a.path.join(schema::ensemble_file(fl)))?;
+    figures::register_fonts();
+    let mut written = figures::ensemble_figures(&means, &fluct, &out)?;
+    // The paper's Fig. 2: the widest, tallest system's first realization, last configuration.
+    let runs = find_runs(&a.path)?;
+    let pick = runs
+        .iter()
+        .filter_map(|d| width_of(d).ok().map(|w| (w, d)))
+        .max_by(|x, y| x.0.total_cmp(&y.0))
+        .map(|(_, d)| d.clone())
+        .unwrap_or_else(|| runs[0].clone());
+    let pic = config_picture(&pick, &a.layer, None)?;
+    written.extend(figures::configuration_figure(&pic, &out, "fig2_configuration")?);
+    for w in &written {
+        println!("{}", w.display());
+    }
+    eprintln!(
+        "plot: {} files in {} ({:.2} s)",
+        written.len(),
+        out.display(),
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
 }
 
 fn read_text(path: &Path) -> anyhow::Result<String> {
@@ -453,7 +587,24 @@ fn run_simulate(a: &SimulateArgs) -> anyhow::Result<()> {
 
 fn run_campaign_cmd(a: &CampaignArgs) -> anyhow::Result<()> {
     let cfg = CampaignConfig::from_toml(&read_text(&a.config)?, &a.config.display().to_string())?;
-    let jobs = cfg.jobs(&a.out);
+    let mut jobs = cfg.jobs(&a.out);
+    if a.list {
+        for j in &jobs {
+            println!("{}", j.dir.strip_prefix(&a.out).unwrap_or(&j.dir).display());
+        }
+        return Ok(());
+    }
+    if let Some(only) = &a.only {
+        let want = a.out.join(only);
+        jobs.retain(|j| j.dir == want);
+        if jobs.is_empty() {
+            anyhow::bail!(
+                "--only {}: no such run in {} (see `tapas campaign --list`)",
+                only.display(),
+                a.config.display()
+            );
+        }
+    }
     let workers = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -499,5 +650,67 @@ fn run_bench(a: &BenchArgs) -> anyhow::Result<()> {
             );
         }
     }
+    Ok(())
+}
+
+fn run_bench_chain(a: &BenchChainArgs) -> anyhow::Result<()> {
+    use crate::analysis::voronoi::{bench_points, cell_areas};
+    use crate::bench_chain::{ChainSize, prepare, time_stages};
+    let size = ChainSize {
+        runs: a.runs,
+        configs: a.configs,
+        grains: a.grains,
+        width: a.width,
+    };
+    let made = prepare(&a.dir, &size, &mut |l| eprintln!("{l}"))?;
+    if made > 0.0 {
+        eprintln!("campaign written in {made:.1} s");
+    }
+    // Voronoi of 100 000 points on one core: best of 3.
+    let pts = bench_points(100_000, 3);
+    let ids: Vec<u32> = (0..pts.len() as u32).collect();
+    let mut best = f64::INFINITY;
+    for _ in 0..3 {
+        let t0 = Instant::now();
+        let cells = cell_areas(&ids, &pts)?;
+        best = best.min(t0.elapsed().as_secs_f64());
+        std::hint::black_box(cells);
+    }
+    let total = a.runs * a.configs;
+    println!(
+        "chain over {} runs × {} configurations × {} grains = {total} configurations",
+        a.runs, a.configs, a.grains
+    );
+    println!(
+        "{:<12} {:>7} {:>9} {:>12}",
+        "stage", "threads", "seconds", "configs/s"
+    );
+    let mut sums = Vec::new();
+    for &t in &a.threads {
+        let times = time_stages(&a.dir, t)?;
+        let mut sum = 0.0;
+        for s in &times {
+            println!(
+                "{:<12} {:>7} {:>9.2} {:>12.0}",
+                s.stage,
+                s.threads,
+                s.seconds,
+                total as f64 / s.seconds
+            );
+            sum += s.seconds;
+        }
+        println!(
+            "{:<12} {:>7} {:>9.2} {:>12.0}",
+            "chain",
+            t,
+            sum,
+            total as f64 / sum
+        );
+        sums.push((t, sum));
+    }
+    if let [(t1, s1), (t2, s2), ..] = sums[..] {
+        println!("chain speed-up {t2} threads / {t1} thread(s) = {:.2}", s1 / s2);
+    }
+    println!("voronoi 100000 points, 1 thread: {best:.3} s (best of 3)");
     Ok(())
 }

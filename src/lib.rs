@@ -4,9 +4,11 @@
 
 pub mod analysis;
 pub mod bench;
+pub mod bench_chain;
 pub mod cli;
 pub mod error;
 pub mod io;
+pub mod plot;
 pub mod run;
 pub mod sim;
 

@@ -93,10 +93,7 @@ fn chain_gives_physical_observables_and_layers_live_side_by_side() {
     assert!(run.join("layer_shallow.parquet").is_file() && run.join("layer_D2_T5_M2.parquet").is_file());
     let meta = read_metadata(&run.join("layer_shallow.parquet")).unwrap();
     let params = &meta.iter().find(|(k, _)| k == "tapas.stage_params").unwrap().1;
-    assert!(
-        params.contains("depth: 3.0") && params.contains("thickness: 3.0"),
-        "{params}"
-    );
+    assert_eq!(params, "depth=3 thickness=3 wall_margin=2");
     let obs = Table::read(
         &run.join(schema::observables_file("shallow")),
         &schema::observables_schema(),

@@ -42,6 +42,33 @@ impl LayerParams {
         let m = self.wall_margin;
         check("wall_margin", m, m >= 0.0, "a finite number ≥ 0")
     }
+
+    /// The parameters as stored in a layer file's metadata: `depth=10 thickness=3 wall_margin=2`.
+    pub fn to_metadata(&self) -> String {
+        format!(
+            "depth={} thickness={} wall_margin={}",
+            self.depth, self.thickness, self.wall_margin
+        )
+    }
+
+    /// The default name of this layer definition, e.g. `D10_T3_M2`.
+    pub fn default_name(&self) -> String {
+        format!("D{}_T{}_M{}", self.depth, self.thickness, self.wall_margin)
+    }
+
+    /// Parses [`LayerParams::to_metadata`]'s format; `None` when a key is missing or not a number.
+    pub fn from_metadata(text: &str) -> Option<LayerParams> {
+        let get = |key: &str| {
+            text.split_whitespace()
+                .find_map(|kv| kv.strip_prefix(key)?.strip_prefix('='))
+                .and_then(|v| v.parse::<f64>().ok())
+        };
+        Some(LayerParams {
+            depth: get("depth")?,
+            thickness: get("thickness")?,
+            wall_margin: get("wall_margin")?,
+        })
+    }
 }
 
 /// For each grain, whether it belongs to the layer, given its centre abscissa `xs[i]`, its depth below
@@ -173,5 +200,19 @@ mod tests {
             assert!(err_text(&[1.0], &[1.0], 10.0, q).contains(name), "{name}");
         }
         assert!(layer_members(&[], &[], 10.0, &p).unwrap().is_empty());
+    }
+
+    #[test]
+    fn metadata_round_trips() {
+        let p = LayerParams {
+            depth: 10.0,
+            thickness: 15.0,
+            wall_margin: 2.5,
+        };
+        assert_eq!(LayerParams::from_metadata(&p.to_metadata()), Some(p));
+        assert_eq!(
+            LayerParams::from_metadata("depth=1 thickness=x wall_margin=2"),
+            None
+        );
     }
 }

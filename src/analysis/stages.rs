@@ -6,6 +6,8 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
+use rayon::prelude::*;
+
 use crate::analysis::layer::{LayerParams, layer_members};
 use crate::analysis::stress::{Contact, force_moments, trace_xz};
 use crate::analysis::surface::{SurfaceParams, depths, roughness, surface};
@@ -54,9 +56,19 @@ fn configurations(t: &Table) -> Result<Vec<Config<'_>>> {
 pub fn surface_stage(configs: &Table, width: f64, p: &SurfaceParams) -> Result<(Columns, Columns)> {
     let (mut tap, mut grain, mut depth) = (Vec::new(), Vec::new(), Vec::new());
     let (mut ptap, mut px, mut pz) = (Vec::new(), Vec::new(), Vec::new());
-    for c in configurations(configs)? {
-        let prof = surface(c.x, c.z, width, p).map_err(|e| configs.error(&format!("tap {}: {e}", c.tap)))?;
-        for (g, d) in depths(&prof, c.x, c.z).into_iter().enumerate() {
+    let confs = configurations(configs)?;
+    let per_config: Vec<Result<_>> = confs
+        .par_iter()
+        .map(|c| {
+            let prof =
+                surface(c.x, c.z, width, p).map_err(|e| configs.error(&format!("tap {}: {e}", c.tap)))?;
+            let d = depths(&prof, c.x, c.z);
+            Ok((prof, d))
+        })
+        .collect();
+    for (c, r) in confs.iter().zip(per_config) {
+        let (prof, d) = r?;
+        for (g, d) in d.into_iter().enumerate() {
             tap.push(c.tap);
             grain.push(g as u32);
             depth.push(d);
@@ -116,27 +128,35 @@ fn members_by_tap(layer: &Table) -> Result<HashMap<u32, Vec<u32>>> {
 /// A layer grain with an unbounded cell is an error naming it.
 pub fn voronoi_stage(configs: &Table, layer: &Table) -> Result<Columns> {
     let members = members_by_tap(layer)?;
-    let (mut tap, mut grain, mut area, mut phi) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for c in configurations(configs)? {
-        let Some(m) = members.get(&c.tap) else { continue };
-        let points: Vec<[f64; 2]> = c.x.iter().zip(c.z).map(|(&x, &z)| [x, z]).collect();
-        let cells =
-            cell_areas(c.grain, &points).map_err(|e| configs.error(&format!("tap {}: {e}", c.tap)))?;
-        for &g in m {
-            match cells.get(g as usize) {
-                Some(CellArea::Bounded(a)) => {
-                    tap.push(c.tap);
-                    grain.push(g);
-                    area.push(*a);
-                    phi.push(phi_local(*a));
-                }
-                _ => {
-                    return Err(layer.error(&format!(
+    let confs = configurations(configs)?;
+    // One Delaunay per configuration, in parallel; results concatenated in tap order (deterministic).
+    let per_config: Vec<Result<Vec<(u32, f64)>>> = confs
+        .par_iter()
+        .map(|c| {
+            let Some(m) = members.get(&c.tap) else {
+                return Ok(Vec::new());
+            };
+            let points: Vec<[f64; 2]> = c.x.iter().zip(c.z).map(|(&x, &z)| [x, z]).collect();
+            let cells =
+                cell_areas(c.grain, &points).map_err(|e| configs.error(&format!("tap {}: {e}", c.tap)))?;
+            m.iter()
+                .map(|&g| match cells.get(g as usize) {
+                    Some(CellArea::Bounded(a)) => Ok((g, *a)),
+                    _ => Err(layer.error(&format!(
                         "tap {}: layer grain {g} has an unbounded Voronoi cell (on the hull): the layer reaches the surface",
                         c.tap
-                    )));
-                }
-            }
+                    ))),
+                })
+                .collect()
+        })
+        .collect();
+    let (mut tap, mut grain, mut area, mut phi) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for (c, r) in confs.iter().zip(per_config) {
+        for (g, a) in r? {
+            tap.push(c.tap);
+            grain.push(g);
+            area.push(a);
+            phi.push(phi_local(a));
         }
     }
     Ok(vec![
@@ -185,11 +205,16 @@ pub fn stress_stage(configs: &Table, contacts: &Table) -> Result<Columns> {
         )));
     }
     let empty = Vec::new();
-    for c in confs {
-        let pos: Vec<[f64; 3]> = (0..c.x.len()).map(|k| [c.x[k], c.y[k], c.z[k]]).collect();
-        let s = force_moments(by_tap.get(&c.tap).unwrap_or(&empty), &pos)
-            .map_err(|e| contacts.error(&format!("tap {}: {e}", c.tap)))?;
-        for (g, t) in s.iter().enumerate() {
+    let per_config: Vec<Result<Vec<[[f64; 3]; 3]>>> = confs
+        .par_iter()
+        .map(|c| {
+            let pos: Vec<[f64; 3]> = (0..c.x.len()).map(|k| [c.x[k], c.y[k], c.z[k]]).collect();
+            force_moments(by_tap.get(&c.tap).unwrap_or(&empty), &pos)
+                .map_err(|e| contacts.error(&format!("tap {}: {e}", c.tap)))
+        })
+        .collect();
+    for (c, s) in confs.iter().zip(per_config) {
+        for (g, t) in s?.iter().enumerate() {
             tap.push(c.tap);
             grain.push(g as u32);
             for (k, v) in t.iter().flatten().enumerate() {
@@ -415,4 +440,124 @@ pub fn output(
     meta.push(("tapas.stage_inputs".into(), inputs.join(",")));
     let batch = batch_from(schema.clone(), columns)?;
     write_table(&dir.join(file), schema, &meta, &[batch])
+}
+
+/// Cell width of the run in `dir` (from its run.toml).
+pub fn width_of(dir: &Path) -> Result<f64> {
+    Ok(crate::run::simulate::read_run_config(dir)?.model.width)
+}
+
+/// `tapas surface` on one run: surface.parquet and profile.parquet from configs.parquet.
+pub fn surface_run(dir: &Path, p: &SurfaceParams) -> Result<()> {
+    let configs = input(dir, schema::CONFIGS_FILE)?;
+    let (depths, profile) = surface_stage(&configs, width_of(dir)?, p)?;
+    let params = format!("{p:?}");
+    let inputs = [schema::CONFIGS_FILE];
+    output(
+        dir,
+        schema::SURFACE_FILE,
+        schema::surface_schema(),
+        depths,
+        "surface",
+        &params,
+        &inputs,
+    )?;
+    output(
+        dir,
+        schema::PROFILE_FILE,
+        schema::profile_schema(),
+        profile,
+        "profile",
+        &params,
+        &inputs,
+    )
+}
+
+/// `tapas layer` on one run: the layer file `name` from configs.parquet and surface.parquet.
+pub fn layer_run(dir: &Path, p: &LayerParams, name: &str) -> Result<()> {
+    let configs = input(dir, schema::CONFIGS_FILE)?;
+    let surf = input(dir, schema::SURFACE_FILE)?;
+    let cols = layer_stage(&configs, &surf, width_of(dir)?, p)?;
+    let inputs = [schema::CONFIGS_FILE, schema::SURFACE_FILE];
+    output(
+        dir,
+        &schema::layer_file(name),
+        schema::layer_schema(),
+        cols,
+        "layer",
+        &p.to_metadata(),
+        &inputs,
+    )
+}
+
+/// `tapas voronoi` on one run, for layer `layer`.
+pub fn voronoi_run(dir: &Path, layer: &str) -> Result<()> {
+    let layer_file = schema::layer_file(layer);
+    let configs = input(dir, schema::CONFIGS_FILE)?;
+    let members = input(dir, &layer_file)?;
+    let cols = voronoi_stage(&configs, &members)?;
+    let inputs = [schema::CONFIGS_FILE, layer_file.as_str()];
+    output(
+        dir,
+        &schema::voronoi_file(layer),
+        schema::voronoi_schema(),
+        cols,
+        "voronoi",
+        layer,
+        &inputs,
+    )
+}
+
+/// `tapas stress` on one run.
+pub fn stress_run(dir: &Path) -> Result<()> {
+    let configs = input(dir, schema::CONFIGS_FILE)?;
+    let contacts = input(dir, schema::CONTACTS_FILE)?;
+    let cols = stress_stage(&configs, &contacts)?;
+    let inputs = [schema::CONFIGS_FILE, schema::CONTACTS_FILE];
+    output(
+        dir,
+        schema::STRESS_FILE,
+        schema::stress_schema(),
+        cols,
+        "stress",
+        "literal sign",
+        &inputs,
+    )
+}
+
+/// `tapas observables` on one run, for layer `layer`.
+pub fn observables_run(dir: &Path, layer: &str) -> Result<()> {
+    let (layer_file, voronoi_file) = (schema::layer_file(layer), schema::voronoi_file(layer));
+    let configs = input(dir, schema::CONFIGS_FILE)?;
+    let contacts = input(dir, schema::CONTACTS_FILE)?;
+    let profile = input(dir, schema::PROFILE_FILE)?;
+    let members = input(dir, &layer_file)?;
+    let voronoi = input(dir, &voronoi_file)?;
+    let stress = input(dir, schema::STRESS_FILE)?;
+    let inp = ObservablesInput {
+        configs: &configs,
+        contacts: &contacts,
+        profile: &profile,
+        layer: &members,
+        voronoi: &voronoi,
+        stress: &stress,
+    };
+    let cols = observables_stage(&inp)?;
+    let inputs = [
+        schema::CONFIGS_FILE,
+        schema::CONTACTS_FILE,
+        schema::PROFILE_FILE,
+        layer_file.as_str(),
+        voronoi_file.as_str(),
+        schema::STRESS_FILE,
+    ];
+    output(
+        dir,
+        &schema::observables_file(layer),
+        schema::observables_schema(),
+        cols,
+        "observables",
+        layer,
+        &inputs,
+    )
 }

@@ -249,11 +249,43 @@ pub fn cell_areas(ids: &[u32], points: &[[f64; 2]]) -> Result<Vec<CellArea>> {
     for e in tri.convex_hull() {
         on_hull[e.from().fix().index()] = true;
     }
+    // Each circumcentre once per triangle (a vertex has ~6 triangles, a triangle 3 vertices), relative to
+    // the triangle's first vertex; a cell shifts it to its own site by the exact difference of two nearby
+    // sites, so areas stay relative to the site (accurate far from the origin).
+    let mut centre = vec![([0.0f64; 2], [0.0f64; 2]); tri.num_all_faces()];
+    for f in tri.inner_faces() {
+        let [a, b, c] = f.vertices().map(|v| v.position());
+        centre[f.fix().index()] = (
+            circumcentre_at_origin([b.x - a.x, b.y - a.y], [c.x - a.x, c.y - a.y]),
+            [a.x, a.y],
+        );
+    }
     let mut nb = Vec::with_capacity(16);
     for v in tri.vertices() {
-        if !on_hull[v.fix().index()] {
-            out[v.data().idx] = interior_cell(v, &mut nb);
+        if on_hull[v.fix().index()] {
+            continue;
         }
+        let s = v.position();
+        let at_site = |e: spade::handles::DirectedEdgeHandle<'_, Site, (), (), ()>| {
+            let (cc, a) = centre[e.face().fix().index()];
+            [cc[0] + (a[0] - s.x), cc[1] + (a[1] - s.y)]
+        };
+        let mut edges = v.out_edges();
+        let Some(e0) = edges.next() else { continue };
+        let first = at_site(e0);
+        let (mut prev, mut twice) = (first, 0.0);
+        for e in edges {
+            let u = at_site(e);
+            twice += prev[0] * u[1] - prev[1] * u[0];
+            prev = u;
+        }
+        twice += prev[0] * first[1] - prev[1] * first[0];
+        let area = 0.5 * twice;
+        out[v.data().idx] = if area.is_finite() && area > 0.0 {
+            CellArea::Bounded(area)
+        } else {
+            interior_cell(v, &mut nb)
+        };
     }
     Ok(out)
 }

@@ -412,6 +412,81 @@ pub mod dcol {
     pub const COORDINATION: &str = "coordination";
 }
 
+/// Hive partition keys of a campaign tree: `L=27.3/h=20/realization=3/`.
+pub mod hive {
+    /// Cell width L (d).
+    pub const WIDTH: &str = "L";
+    /// Nominal column height h (d).
+    pub const HEIGHT: &str = "h";
+    /// Realization index.
+    pub const REALIZATION: &str = "realization";
+}
+
+/// Column names of the campaign-level tables (realization and ensemble statistics, collapse metric).
+pub mod ecol {
+    /// Grains N of the system.
+    pub const N_GRAINS: &str = "n_grains";
+    /// Configurations averaged.
+    pub const CONFIGS: &str = "configs";
+    /// Taps inside the averaging window that did not reach the static criterion.
+    pub const FLAGGED: &str = "flagged";
+    /// Realizations averaged.
+    pub const REALIZATIONS: &str = "realizations";
+    /// Mean layer population N_a.
+    pub const N_A: &str = "n_a";
+    /// Effective flight from Eq. 2, ε = 1 + (Aω)²/(2 g h).
+    pub const EPS_EQ2: &str = "eps_eq2";
+    /// Measured effective flight per tap (Eq. 1): max z_cm during the tap / z_cm at rest before it.
+    pub const EPS_MEASURED: &str = "eps_measured";
+    /// Per-configuration quantities averaged by the ensemble stage (observables columns, and ε measured).
+    pub const QUANTITIES: [&str; 10] = [
+        super::dcol::PHI_CONF,
+        super::dcol::PHI_CONF_AREA,
+        super::dcol::TR_SIGMA,
+        super::dcol::SIGMA[0][0],
+        super::dcol::SIGMA[1][1],
+        super::dcol::SIGMA[2][2],
+        super::dcol::SIGMA[0][2],
+        super::dcol::Z_CM,
+        super::dcol::COORDINATION,
+        EPS_MEASURED,
+    ];
+    /// Quantities whose fluctuations are also given scaled by √N_a.
+    pub const SCALED: [&str; 2] = [super::dcol::PHI_CONF, super::dcol::TR_SIGMA];
+    /// Realization table: mean of `q` over the window. Ensemble table: mean over realizations of that.
+    pub fn mean(q: &str) -> String {
+        q.to_string()
+    }
+    /// Realization table: standard deviation of `q` over the window (Δq_realiz). Ensemble table: mean
+    /// over realizations of Δq_realiz (Δq).
+    pub fn fluct(q: &str) -> String {
+        format!("d_{q}")
+    }
+    /// Δq √N_a (realization level, then averaged).
+    pub fn scaled(q: &str) -> String {
+        format!("d_{q}_sqrt_na")
+    }
+    /// Ensemble table: standard deviation over realizations of the column `c` (its error bar).
+    pub fn err(c: &str) -> String {
+        format!("{c}_err")
+    }
+    /// Collapse table: the abscissa (gamma, eps_eq2, eps_measured).
+    pub const AXIS: &str = "axis";
+    /// Collapse table: the observable compared.
+    pub const OBSERVABLE: &str = "observable";
+    /// Collapse table: heights compared.
+    pub const CURVES: &str = "curves";
+    /// Collapse table: common abscissa range, low end.
+    pub const X_LO: &str = "x_lo";
+    /// Collapse table: common abscissa range, high end.
+    pub const X_HI: &str = "x_hi";
+    /// Collapse table: mean over the common range of (max − min) across the h-curves.
+    pub const SPREAD: &str = "spread";
+    /// Collapse table: mean error bar of the curves over the common range (spread / mean_err < 1: the
+    /// curves agree within their error bars).
+    pub const MEAN_ERR: &str = "mean_err";
+}
+
 /// Per-grain depths written by the surface stage.
 pub const SURFACE_FILE: &str = "surface.parquet";
 /// Free-surface profiles written by the surface stage.
@@ -430,6 +505,102 @@ pub fn voronoi_file(name: &str) -> String {
 /// File of per-configuration observables for layer definition `name`.
 pub fn observables_file(name: &str) -> String {
     format!("observables_{name}.parquet")
+}
+
+/// Campaign-level table of realization averages (one row per L, h, realization, Γ) for layer `name`.
+pub fn realizations_file(name: &str) -> String {
+    format!("realizations_{name}.parquet")
+}
+/// Campaign-level table of ensemble averages (one row per L, h, Γ) for layer `name`.
+pub fn ensemble_file(name: &str) -> String {
+    format!("ensemble_{name}.parquet")
+}
+/// Campaign-level collapse metrics of the h-curves on the Γ and ε axes for layer `name`.
+pub fn collapse_file(name: &str) -> String {
+    format!("collapse_{name}.parquet")
+}
+
+/// The columns shared by the realization and ensemble tables, up to the statistics.
+fn system_gamma_fields(realization: bool) -> Vec<Field> {
+    let mut f = vec![
+        field(hive::WIDTH, DataType::Float64),
+        field(hive::HEIGHT, DataType::Float64),
+    ];
+    if realization {
+        f.push(field(hive::REALIZATION, DataType::UInt32));
+    }
+    f.push(field(ecol::N_GRAINS, DataType::UInt32));
+    f.push(field(col::GAMMA_INDEX, DataType::UInt32));
+    f.extend(f64_fields(&[
+        col::GAMMA,
+        col::AMPLITUDE,
+        col::OMEGA,
+        ecol::EPS_EQ2,
+    ]));
+    if !realization {
+        f.push(field(ecol::REALIZATIONS, DataType::UInt32));
+    }
+    f.push(field(ecol::CONFIGS, DataType::UInt32));
+    f.push(field(ecol::FLAGGED, DataType::UInt32));
+    f.push(field(ecol::N_A, DataType::Float64));
+    f
+}
+
+/// Names of the statistics columns of the realization table, in order.
+pub fn realization_stat_columns() -> Vec<String> {
+    let mut names: Vec<String> = ecol::QUANTITIES
+        .iter()
+        .flat_map(|q| [ecol::mean(q), ecol::fluct(q)])
+        .collect();
+    names.extend(ecol::SCALED.iter().map(|q| ecol::scaled(q)));
+    names
+}
+
+/// Names of the statistics columns of the ensemble table, in order: each realization statistic and its
+/// error (standard deviation over realizations).
+pub fn ensemble_stat_columns() -> Vec<String> {
+    let mut names = vec![ecol::err(ecol::N_A)];
+    for c in realization_stat_columns() {
+        names.push(ecol::err(&c));
+        names.insert(names.len() - 1, c);
+    }
+    names
+}
+
+/// Schema of the realization table.
+pub fn realizations_schema() -> SchemaRef {
+    let mut f = system_gamma_fields(true);
+    f.extend(
+        realization_stat_columns()
+            .iter()
+            .map(|n| field(n, DataType::Float64)),
+    );
+    Arc::new(Schema::new(f))
+}
+
+/// Schema of the ensemble table.
+pub fn ensemble_schema() -> SchemaRef {
+    let mut f = system_gamma_fields(false);
+    f.extend(
+        ensemble_stat_columns()
+            .iter()
+            .map(|n| field(n, DataType::Float64)),
+    );
+    Arc::new(Schema::new(f))
+}
+
+/// Schema of the collapse table: one row per (L, observable, axis).
+pub fn collapse_schema() -> SchemaRef {
+    Arc::new(Schema::new(vec![
+        field(hive::WIDTH, DataType::Float64),
+        field(ecol::OBSERVABLE, DataType::Utf8),
+        field(ecol::AXIS, DataType::Utf8),
+        field(ecol::CURVES, DataType::UInt32),
+        field(ecol::X_LO, DataType::Float64),
+        field(ecol::X_HI, DataType::Float64),
+        field(ecol::SPREAD, DataType::Float64),
+        field(ecol::MEAN_ERR, DataType::Float64),
+    ]))
 }
 
 fn tap_grain(extra: &[&str]) -> SchemaRef {
@@ -495,6 +666,8 @@ pub enum ColumnData {
     U32(Vec<u32>),
     /// Float64 values.
     F64(Vec<f64>),
+    /// UTF-8 strings.
+    Str(Vec<String>),
 }
 
 /// A batch of `schema` from columns given in its field order (types must match).
@@ -505,6 +678,7 @@ pub fn batch_from(schema: SchemaRef, columns: Vec<ColumnData>) -> crate::Result<
             match c {
                 ColumnData::U32(v) => Arc::new(PrimitiveArray::<UInt32Type>::from(v)),
                 ColumnData::F64(v) => Arc::new(PrimitiveArray::<Float64Type>::from(v)),
+                ColumnData::Str(v) => Arc::new(arrow::array::StringArray::from(v)),
             }
         })
         .collect();

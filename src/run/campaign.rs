@@ -27,9 +27,10 @@ impl System {
     }
     /// The hive partition path of realization `r`.
     pub fn partition(&self, r: u32) -> PathBuf {
-        PathBuf::from(format!("L={}", self.width))
-            .join(format!("h={}", self.height))
-            .join(format!("realization={r}"))
+        use crate::io::schema::hive;
+        PathBuf::from(format!("{}={}", hive::WIDTH, self.width))
+            .join(format!("{}={}", hive::HEIGHT, self.height))
+            .join(format!("{}={r}", hive::REALIZATION))
     }
 }
 
