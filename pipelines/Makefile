@@ -11,12 +11,13 @@
 
 CARGO ?= cargo
 ROOT := $(abspath ..)
-TAPAS := $(ROOT)/target/release/tapas
+# The binary lands where cargo puts it (CARGO_TARGET_DIR when set).
+TARGET_DIR := $(or $(CARGO_TARGET_DIR),$(ROOT)/target)
+TAPAS := $(TARGET_DIR)/release/tapas
 OUT ?= $(ROOT)/pipelines/runs
 
-.PHONY: demo paper sample campaign build bench clean
+.PHONY: demo paper sample campaign analysis build bench clean
 .DELETE_ON_ERROR:
-.SECONDARY:
 
 # ---- what to run --------------------------------------------------------------------------------------
 # The demo's columns (h = 15, 18; about 14 and 17 d tall) leave no bed beneath the paper's 10 d + 3 d layer,
@@ -39,7 +40,8 @@ sample: $(TAPAS)
 CAMPAIGN ?= demo.toml
 NAME ?= demo
 TREE ?= $(OUT)/$(NAME)/tree
-FIGURES ?= $(OUT)/$(NAME)/figures
+# Figures per pair of layers, so switching layers back and forth never shows stale figures.
+FIGURES ?= $(OUT)/$(NAME)/figures-$(LAYER)-$(FLAYER)
 DEPTH ?= 10
 THICKNESS ?= 3
 FDEPTH ?= 10
@@ -61,10 +63,12 @@ campaign: $(TAPAS)
 
 RUNS ?= $(patsubst $(TREE)/%/taps.parquet,%,$(shell find $(TREE) -name taps.parquet 2>/dev/null))
 RUN_DIRS := $(addprefix $(TREE)/,$(RUNS))
-OBSERVABLES := $(foreach l,$(LAYERS),$(addsuffix /observables_$(l).parquet,$(RUN_DIRS)))
+# Every per-run file is named here, so none is an intermediate that make would delete or skip.
+PER_RUN := taps surface stress $(foreach l,$(LAYERS),layer_$(l) voronoi_$(l) observables_$(l))
+RUN_FILES := $(foreach d,$(RUN_DIRS),$(foreach f,$(PER_RUN),$(d)/$(f).parquet))
 ENSEMBLES := $(foreach l,$(LAYERS),$(TREE)/ensemble_$(l).parquet)
 
-analysis: $(FIGURES)/.done
+analysis: $(RUN_FILES) $(FIGURES)/.done
 
 # One realization: resumable (a killed run continues from its checkpoint when make is re-run).
 $(TREE)/%/taps.parquet: | $(TAPAS)
