@@ -11,10 +11,14 @@
 
 CARGO ?= cargo
 ROOT := $(abspath ..)
-# The binary lands where cargo puts it (CARGO_TARGET_DIR when set).
+# The optimised dev build (opt-level 3, the build `cargo test` makes, so no second build of the
+# dependencies); it lands where cargo puts it (CARGO_TARGET_DIR when set). Measured as fast as a fat-LTO
+# release build on the engine benchmark (README, Performance).
 TARGET_DIR := $(or $(CARGO_TARGET_DIR),$(ROOT)/target)
-TAPAS := $(TARGET_DIR)/release/tapas
+TAPAS := $(TARGET_DIR)/debug/tapas
 OUT ?= $(ROOT)/pipelines/runs
+# Jobs (realizations, then per-run stages) at a time: all cores unless `make -j N` or JOBS=N says otherwise.
+JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
 .PHONY: demo paper sample campaign analysis build bench clean
 .DELETE_ON_ERROR:
@@ -24,17 +28,17 @@ OUT ?= $(ROOT)/pipelines/runs
 # so the demo measures means 5 d below the surface (as the paper's Fig. 2 layer) and fluctuations in a
 # 3 d + 8 d layer. The paper-scale target uses the paper's layers (Sec. III D): D = 10, T = 3 and T = 15.
 demo:
-	$(MAKE) campaign CAMPAIGN=demo.toml NAME=demo DEPTH=5 THICKNESS=3 FDEPTH=3 FTHICKNESS=8 K_AVG=4
+	$(MAKE) -j$(JOBS) campaign CAMPAIGN=demo.toml NAME=demo DEPTH=5 THICKNESS=3 FDEPTH=3 FTHICKNESS=8 K_AVG=4
 
 paper:
-	$(MAKE) campaign CAMPAIGN=paper.toml NAME=paper DEPTH=10 THICKNESS=3 FDEPTH=10 FTHICKNESS=15 K_AVG=100
+	$(MAKE) -j$(JOBS) campaign CAMPAIGN=paper.toml NAME=paper DEPTH=10 THICKNESS=3 FDEPTH=10 FTHICKNESS=15 K_AVG=100
 
 # The committed sample (made by `make sample-make`, see data/README.md): analysis and figures only.
 # It is copied first, so the derived files land in $(OUT), not in the repository.
 sample: $(TAPAS)
 	mkdir -p $(OUT)/sample
 	test -d $(OUT)/sample/tree || cp -r $(ROOT)/data/sample/tree $(OUT)/sample/tree
-	$(MAKE) analysis NAME=sample DEPTH=5 THICKNESS=3 FDEPTH=3 FTHICKNESS=8 K_AVG=4
+	$(MAKE) -j$(JOBS) analysis NAME=sample DEPTH=5 THICKNESS=3 FDEPTH=3 FTHICKNESS=8 K_AVG=4
 
 # ---- one campaign -------------------------------------------------------------------------------------
 CAMPAIGN ?= demo.toml
@@ -55,7 +59,7 @@ LAYERS := $(sort $(LAYER) $(FLAYER))
 build: $(TAPAS)
 
 $(TAPAS): $(wildcard $(ROOT)/src/*.rs $(ROOT)/src/*/*.rs) $(ROOT)/Cargo.toml
-	cd $(ROOT) && $(CARGO) build --release
+	cd $(ROOT) && $(CARGO) build
 
 # Runs of the campaign, listed by tapas itself (after the build: hence the recursive make).
 campaign: $(TAPAS)

@@ -10,9 +10,7 @@ use clap::{Args, Parser, Subcommand};
 use crate::analysis::collapse::{CollapseRow, collapse};
 use crate::analysis::ensemble::{EnsembleParams, ensemble};
 use crate::analysis::layer::LayerParams;
-use crate::analysis::stages::{
-    find_runs, layer_run, observables_run, stress_run, surface_run, voronoi_run, width_of,
-};
+use crate::analysis::stages::{find_runs, layer_run, observables_run, stress_run, surface_run, voronoi_run};
 use crate::analysis::surface::SurfaceParams;
 use crate::bench;
 use crate::io::parquet::write_table;
@@ -442,17 +440,24 @@ fn stage_plot(a: &PlotArgs) -> anyhow::Result<()> {
     let means = read_ensemble(&a.path.join(schema::ensemble_file(&a.layer)))?;
     let fl = a.fluct_layer.as_deref().unwrap_or(&a.layer);
     let fluct = read_ensemble(&a.path.join(schema::ensemble_file(fl)))?;
-    figures::register_fonts();
-    let mut written = figures::ensemble_figures(&means, &fluct, &out)?;
-    // The paper's Fig. 2: the widest, tallest system's first realization, last configuration.
+    // The paper's Fig. 2: the widest system's (then tallest's) first realization, last configuration. Read
+    // before any figure is written, so a bad input leaves every figure as it was.
     let runs = find_runs(&a.path)?;
-    let pick = runs
+    let mut sized = Vec::new();
+    for d in &runs {
+        let c = crate::run::simulate::read_run_config(d)?;
+        sized.push((c.model.width, c.n_grains, d));
+    }
+    // Runs are sorted, so among equal sizes the first is realization 0 (max_by keeps the last maximum).
+    let pick = sized
         .iter()
-        .filter_map(|d| width_of(d).ok().map(|w| (w, d)))
-        .max_by(|x, y| x.0.total_cmp(&y.0))
-        .map(|(_, d)| d.clone())
+        .rev()
+        .max_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)))
+        .map(|s| s.2.clone())
         .unwrap_or_else(|| runs[0].clone());
     let pic = config_picture(&pick, &a.layer, None)?;
+    figures::register_fonts();
+    let mut written = figures::ensemble_figures(&means, &fluct, &out)?;
     written.extend(figures::configuration_figure(&pic, &out, "fig2_configuration")?);
     for w in &written {
         println!("{}", w.display());

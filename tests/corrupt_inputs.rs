@@ -626,7 +626,7 @@ fn print_table(title: &str, cases: &[Case], outcomes: &[Outcome]) {
     for (c, o) in cases.iter().zip(outcomes) {
         let verdict = match (o.problems.is_empty(), known_bug(c)) {
             (true, _) => "ok".to_string(),
-            (false, Some(bug)) => format!("KNOWN BUG {bug:?}: {}", o.problems.join("; ")),
+            (false, Some(bug)) => format!("REGRESSION {bug:?}: {}", o.problems.join("; ")),
             (false, None) => format!("FAIL: {}", o.problems.join("; ")),
         };
         let msg: String = o.message.chars().take(150).collect();
@@ -641,7 +641,7 @@ fn print_table(title: &str, cases: &[Case], outcomes: &[Outcome]) {
 }
 
 // ---------------------------------------------------------------------------------------------------------
-// Known bugs: cases that fail today, each checked by its own ignored test below.
+// Regressions: cases that once failed (found by this matrix), each also checked by its own test below.
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Bug {
@@ -718,7 +718,7 @@ fn every_stage_rejects_every_corrupt_input_naming_it_and_writes_nothing() {
         .map(|(c, _)| format!("{} {} {}", c.stage.name(), c.file, c.corruption.label()))
         .collect();
     println!(
-        "\n{} cases ({} on known bugs, checked by the ignored tests; {} of those pass now{}), {} controls, {:.1} s",
+        "\n{} cases ({} on former bugs, {} of those pass{}), {} controls, {:.1} s",
         cases.len(),
         known,
         fixed.len(),
@@ -741,7 +741,6 @@ fn every_stage_rejects_every_corrupt_input_naming_it_and_writes_nothing() {
     );
     let unexpected: Vec<String> = failures(&cases, &outcomes)
         .into_iter()
-        .filter(|(c, _)| known_bug(c).is_none())
         .map(|(c, o)| describe(c, o))
         .collect();
     assert!(
@@ -769,43 +768,31 @@ fn check_bug(bug: Bug) {
 }
 
 #[test]
-#[ignore = "bug: observables ignores contacts whose tap has no configuration (src/analysis/stages.rs, \
-            observables_stage): exit 0, coordination 0 written for the relabelled tap"]
 fn observables_rejects_contacts_of_a_tap_without_configuration() {
     check_bug(Bug::ObservablesForeignTap);
 }
 
 #[test]
-#[ignore = "bug: ensemble names the tree, not the file, when a taps/observables file is not valid \
-            Parquet (src/analysis/ensemble.rs, polars_err(tree) around the scans)"]
 fn ensemble_names_an_unreadable_file() {
     check_bug(Bug::EnsembleUnnamedFile);
 }
 
 #[test]
-#[ignore = "bug: ensemble silently skips a 0-byte taps/observables file (polars' glob ignores it): the \
-            realization drops out of the averages, exit 0 (src/analysis/ensemble.rs, scan)"]
 fn ensemble_rejects_an_empty_file() {
     check_bug(Bug::EnsembleEmptySkipped);
 }
 
 #[test]
-#[ignore = "bug: ensemble does not check the schema of taps/observables: `tap` as Int64 is accepted, \
-            exit 0 (src/analysis/ensemble.rs, scan)"]
 fn ensemble_rejects_a_mistyped_column() {
     check_bug(Bug::EnsembleTypesUnchecked);
 }
 
 #[test]
-#[ignore = "bug: ensemble reports a NaN input as a non-finite statistic of the tree, without file, row \
-            and input column (src/analysis/ensemble.rs, check_realizations)"]
 fn ensemble_names_a_nan_by_file_row_and_column() {
     check_bug(Bug::EnsembleNanUnnamed);
 }
 
 #[test]
-#[ignore = "bug: plot rewrites figures 3-8 before reading the inputs of figure 2, then fails on a corrupt \
-            one (src/cli.rs, stage_plot: ensemble_figures before config_picture)"]
 fn plot_writes_nothing_when_a_picture_input_is_corrupt() {
     check_bug(Bug::PlotWritesBeforeReading);
 }

@@ -271,8 +271,8 @@ fn apply(doc: &mut toml::Table, edits: &[Edit]) {
 // ---------------------------------------------------------------------------------------------------------
 // What a validated configuration must satisfy
 
-/// Validation gaps known today, each shown by an ignored test below; the fuzzers skip configurations that
-/// fall into one so that they keep checking everything else.
+/// Degenerate configurations `validate()` must reject (each once a bug, each with a test below): the
+/// fuzzers fail when a validated configuration falls into one.
 fn known_gap(c: &RunConfig) -> Option<&'static str> {
     let t = &c.tap;
     let w = t.omega();
@@ -390,7 +390,7 @@ fn check_run_toml(text: &str, tally: &Tally) -> Result<(), TestCaseError> {
                         tally.add("run.toml: valid, physical");
                         physical(cfg).map_err(TestCaseError::fail)?;
                     }
-                    Some(gap) => tally.add(&format!("run.toml: valid, KNOWN GAP {gap}")),
+                    Some(gap) => prop_assert!(false, "validate() accepted a degenerate config: {gap}"),
                 },
                 Err(e) => {
                     let keys: Vec<String> = run_keys().iter().map(|(p, _)| p.join(".")).collect();
@@ -435,23 +435,19 @@ fn check_campaign_toml(text: &str, tally: &Tally) -> Result<(), TestCaseError> {
                     tally.add("campaign.toml: valid");
                     prop_assert_eq!(dirs.len(), jobs.len(), "two jobs share a directory");
                 }
-                Some(gap) => tally.add(&format!("campaign.toml: valid, KNOWN GAP {gap}")),
+                Some(gap) => prop_assert!(false, "from_toml accepted a degenerate campaign: {gap}"),
             }
             for (k, j) in jobs.iter().enumerate() {
                 let s = &c.systems[k / c.realizations as usize];
                 let r = (k % c.realizations as usize) as u64;
                 prop_assert!(j.config.validate().is_ok());
-                prop_assert_eq!(j.config.seed, c.seed_base + r);
+                prop_assert_eq!(j.config.seed, c.seed_base.wrapping_add(r));
                 if let Some(gap) = known_gap(&j.config) {
-                    tally.add(&format!("campaign.toml: job valid, KNOWN GAP {gap}"));
+                    prop_assert!(false, "a job of an accepted campaign is degenerate: {gap}");
                 } else {
                     physical(&j.config).map_err(TestCaseError::fail)?;
                     prop_assert_eq!(j.config.n_grains, (f64::from(s.height) * s.width).ceil() as usize);
-                    if nominal_height_gap(s.width, s.height) {
-                        tally.add("campaign.toml: job valid, KNOWN GAP nominal_height() = h - 1");
-                    } else {
-                        prop_assert_eq!(j.config.nominal_height(), s.height, "int(N/L) != h for {:?}", s);
-                    }
+                    prop_assert_eq!(j.config.nominal_height(), s.height, "int(N/L) != h for {:?}", s);
                 }
             }
         }
@@ -460,14 +456,7 @@ fn check_campaign_toml(text: &str, tally: &Tally) -> Result<(), TestCaseError> {
     Ok(())
 }
 
-/// Campaign-level validation gaps known today (each shown by an ignored test below).
-/// Whether int(N/L), N = ceil(h L), evaluated in floating point, falls one short of h (e.g. L = 10.3,
-/// h = 30: N = 309, 309/10.3 = 29.999999999999996); see `nominal_height_is_h_for_every_campaign_system`.
-fn nominal_height_gap(width: f64, height: u32) -> bool {
-    let n = (f64::from(height) * width).ceil();
-    (n / width).floor() as u32 == height.wrapping_sub(1)
-}
-
+/// Campaign-level degeneracies `from_toml` must reject.
 fn known_campaign_gap(c: &CampaignConfig) -> Option<&'static str> {
     let mut s: Vec<(u64, u32)> = c.systems.iter().map(|s| (s.width.to_bits(), s.height)).collect();
     s.sort();
@@ -578,12 +567,8 @@ fn check_read(
                 .map(|s| s.to_string())
                 .or_else(|| p.downcast_ref::<String>().cloned())
                 .unwrap_or_default();
-            // See the ignored tests `table_reader_returns_an_error_for_a_flipped_*`.
-            prop_assert!(
-                KNOWN_PANICS.contains(&msg.as_str()),
-                "Table::read panicked: {msg}"
-            );
-            tally.add(&format!("KNOWN BUG parquet panics: {msg}"));
+            // The reader turns decoder panics into errors naming the file: any panic is a failure.
+            prop_assert!(false, "Table::read panicked: {msg}");
             return Ok(None);
         }
     };
@@ -920,8 +905,6 @@ fn assert_rejected(extra: &str, key: &str) {
 }
 
 #[test]
-#[ignore = "bug: validate() accepts a ramp of more than u32::MAX taps; total_taps() (src/run/config.rs:196) \
-            then panics with an add overflow (tapas simulate: exit 101), or wraps to 0 in release"]
 fn validation_bounds_the_ramp_so_total_taps_fits_u32() {
     assert_rejected(
         "[tap]\ngammas = [6.0]\ntaps_per_gamma = 4294967295\n",
@@ -934,9 +917,6 @@ fn validation_bounds_the_ramp_so_total_taps_fits_u32() {
 }
 
 #[test]
-#[ignore = "bug: validate() accepts tap.frequency_hz and tap.d_phys whose ω makes A infinite or the cycle \
-            ~1e300 steps (run_tap, src/run/simulate.rs:266, panics with an add overflow) or 0 steps (a tap \
-            that does not move the cell, stored as a tap)"]
 fn validation_bounds_the_tap_frequency_and_d_phys() {
     assert_rejected("[tap]\nfrequency_hz = 1e-300\n", "tap.frequency_hz");
     assert_rejected("[tap]\nd_phys = 1e-300\n", "tap.d_phys");
@@ -944,16 +924,11 @@ fn validation_bounds_the_tap_frequency_and_d_phys() {
 }
 
 #[test]
-#[ignore = "bug: Params::validate (src/sim/params.rs:155) skips the dt <= t_c/20 check when the contact is \
-            overdamped (t_c infinite): gamma_n = 1000, dt = 0.01 is accepted (k_n dt^2 = 10 > 4) and the run \
-            stops at step 114 with an unstable integration"]
 fn validation_checks_dt_when_the_contact_is_overdamped() {
     assert_rejected("[model]\ngamma_n = 1000.0\ndt = 0.01\n", "model.dt");
 }
 
 #[test]
-#[ignore = "bug: validate() accepts n_grains above u32::MAX although grain ids are UInt32 (configs_batch \
-            truncates them); a campaign system of width 5e172 even gets n_grains = usize::MAX silently"]
 fn validation_bounds_n_grains_by_the_uint32_grain_ids() {
     match RunConfig::from_toml("n_grains = 5000000000\n", "run.toml") {
         Ok(_) => panic!("n_grains = 5e9 accepted"),
@@ -973,8 +948,6 @@ fn validation_bounds_n_grains_by_the_uint32_grain_ids() {
 }
 
 #[test]
-#[ignore = "bug: CampaignConfig::from_toml (src/run/campaign.rs) accepts the same system twice: two jobs \
-            share one run directory and run_campaign runs them at the same time"]
 fn campaign_rejects_duplicate_systems() {
     let c =
         "realizations = 1\n[[systems]]\nwidth = 13.3\nheight = 10\n[[systems]]\nwidth = 13.3\nheight = 10\n";
@@ -991,9 +964,6 @@ fn campaign_rejects_duplicate_systems() {
 }
 
 #[test]
-#[ignore = "bug: CampaignConfig::from_toml validates by building every job (src/run/campaign.rs, \
-            jobs()): realizations = 4294967295 allocates ~10^12 bytes; under a 1 GB limit `tapas campaign \
-            --list` aborts with 'memory allocation of 1073741824 bytes failed' (SIGABRT)"]
 fn campaign_realizations_are_bounded_before_jobs_are_built() {
     let dir = scratch().join("huge-campaign");
     std::fs::create_dir_all(&dir).unwrap();
@@ -1029,14 +999,6 @@ fn campaign_realizations_are_bounded_before_jobs_are_built() {
     );
 }
 
-/// Panics of the parquet crate (60.2) that `Table::read` lets through, each shown by an ignored test.
-const KNOWN_PANICS: [&str; 2] = [
-    // column/reader/decoder.rs:361, a column chunk whose dictionary page offset is lost.
-    "Decoder for dict should have been set",
-    // file/metadata/mod.rs:1155 (ColumnChunkMetaData::byte_range), a negative offset or size.
-    "column start and length should not be negative",
-];
-
 /// Flips one byte of file `k mod 24` of [`valid_files`] (the input proptest shrank a panic to, kept in
 /// proptest-regressions/fuzz-mutated-files.txt) and asserts that reading it is an error naming the file.
 fn assert_flip_is_an_error(k: usize, position: usize, mask: u8) {
@@ -1060,25 +1022,16 @@ fn assert_flip_is_an_error(k: usize, position: usize, mask: u8) {
 }
 
 #[test]
-#[ignore = "bug: Table::read panics in parquet 60.2 (column/reader/decoder.rs:361, 'Decoder for dict should \
-            have been set') when a footer byte flip drops a column chunk's dictionary_page_offset (ensemble \
-            sample, 34941 bytes, byte 29398 ^ 130), instead of an error naming the file"]
 fn table_reader_returns_an_error_for_a_flipped_dictionary_offset() {
     assert_flip_is_an_error(11517252204754554476, 14605333421286979387, 130);
 }
 
 #[test]
-#[ignore = "bug: Table::read panics in parquet 60.2 (file/metadata/mod.rs:1155, 'column start and length \
-            should not be negative') when a footer byte flip makes a column chunk offset or size negative, \
-            instead of an error naming the file"]
 fn table_reader_returns_an_error_for_a_flipped_chunk_offset() {
     assert_flip_is_an_error(12648581684300694163, 5133695655845560067, 187);
 }
 
 #[test]
-#[ignore = "bug: RunConfig::nominal_height() (src/run/config.rs) is floor(N/L) in floating point: for a \
-            campaign system L = 10.3, h = 30, N = ceil(h L) = 309 and it returns 29 (74 of h = 1..1999 at \
-            L = 10.3), against README's int(N/L) = h"]
 fn nominal_height_is_h_for_every_campaign_system() {
     let c = "realizations = 1\n[[systems]]\nwidth = 10.3\nheight = 30\n";
     let c = CampaignConfig::from_toml(c, "campaign.toml").unwrap();

@@ -9,10 +9,12 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use polars::prelude::*;
+use rayon::prelude::*;
 
 use crate::analysis::stages::{Columns, find_runs};
 use crate::error::{Error, Result};
 use crate::io::schema::{self, ColumnData, col, dcol, ecol, hive};
+use crate::io::table::Table;
 use crate::plot::data::{EnsembleRow, Stat};
 use crate::run::simulate::read_run_config;
 
@@ -171,18 +173,34 @@ pub fn ensemble(tree: &Path, p: &EnsembleParams) -> Result<EnsembleOutput> {
         .iter()
         .map(|d| run_key(d))
         .collect::<Result<_>>()?;
-    for r in &runs {
-        let f = r.dir.join(&obs_file);
-        if !f.is_file() {
-            return Err(Error::Format {
-                path: f,
-                what: format!(
-                    "input missing: produce it with `tapas observables --layer {}`",
-                    p.layer
-                ),
-            });
-        }
-    }
+    // Every input through the project's reader first: schema, finiteness and readability are checked with
+    // errors naming file, column and row (polars' scan would name the tree, and skips empty files).
+    runs.par_iter()
+        .map(|r| -> Result<()> {
+            let f = r.dir.join(&obs_file);
+            if !f.is_file() {
+                return Err(Error::Format {
+                    path: f,
+                    what: format!(
+                        "input missing: produce it with `tapas observables --layer {}`",
+                        p.layer
+                    ),
+                });
+            }
+            let obs = Table::read(&f, &schema::observables_schema())?;
+            let taps = Table::read(&r.dir.join(schema::TAPS_FILE), &schema::taps_schema())?;
+            let known = taps.u32(col::TAP)?;
+            if let Some((row, t)) = obs
+                .u32(col::TAP)?
+                .iter()
+                .enumerate()
+                .find(|(_, t)| !known.contains(t))
+            {
+                return Err(obs.error(&format!("row {row}: tap {t} is not in {}", taps.path().display())));
+            }
+            Ok(())
+        })
+        .collect::<Result<Vec<()>>>()?;
     let mut warnings = missing_realizations(&runs);
     let keys = [hive::WIDTH, hive::HEIGHT, hive::REALIZATION];
     let keys_tap: Vec<Expr> = keys.iter().chain([&col::TAP]).map(|k| col(*k)).collect();

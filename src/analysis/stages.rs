@@ -266,7 +266,17 @@ pub fn observables_stage(inp: &ObservablesInput) -> Result<Columns> {
         inp.contacts.groups(col::TAP)?.into_iter().collect();
     let mut out: Vec<Vec<f64>> = vec![Vec::new(); 11];
     let (mut taps, mut n_a) = (Vec::new(), Vec::new());
-    for c in configurations(inp.configs)? {
+    let confs = configurations(inp.configs)?;
+    if let Some(extra) = contact_groups
+        .keys()
+        .find(|t| !confs.iter().any(|c| c.tap == **t))
+    {
+        return Err(inp.contacts.error(&format!(
+            "tap {extra} has contacts but no configuration in {}",
+            inp.configs.path().display()
+        )));
+    }
+    for c in confs {
         let m = members.get(&c.tap).map(Vec::as_slice).unwrap_or(&[]);
         let n = m.len();
         let vr = vor_groups.get(&c.tap).cloned().unwrap_or(0..0);

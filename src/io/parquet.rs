@@ -295,6 +295,10 @@ pub fn merge_parts(
 
 /// The key–value metadata of a Parquet file, without the embedded Arrow schema entry.
 pub fn read_metadata(path: &Path) -> Result<Vec<(String, String)>> {
+    decoding(path, || read_metadata_unguarded(path))
+}
+
+fn read_metadata_unguarded(path: &Path) -> Result<Vec<(String, String)>> {
     let file = File::open(path).map_err(|e| Error::io(path, e))?;
     let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| parquet_error(path, e))?;
     let kv = builder.metadata().file_metadata().key_value_metadata();
@@ -309,10 +313,28 @@ pub fn read_metadata(path: &Path) -> Result<Vec<(String, String)>> {
 /// All batches of a (small) Parquet file, after checking its schema against `expected`; the batches
 /// carry `expected` as their schema, columns in its order.
 pub fn read_batches(path: &Path, expected: &SchemaRef) -> Result<Vec<RecordBatch>> {
-    let reader = open_reader(path, expected, READ_BATCH_ROWS)?;
-    reader
-        .map(|b| conform(path, b.map_err(|e| arrow_error(path, e))?, expected))
-        .collect()
+    decoding(path, || {
+        let reader = open_reader(path, expected, READ_BATCH_ROWS)?;
+        reader
+            .map(|b| conform(path, b.map_err(|e| arrow_error(path, e))?, expected))
+            .collect()
+    })
+}
+
+/// Runs `f`, turning a panic of the Parquet decoder into an error naming the file: parquet 60.2 panics
+/// on some corrupt footers (e.g. a lost dictionary page offset) instead of returning an error.
+fn decoding<T>(path: &Path, f: impl FnOnce() -> Result<T>) -> Result<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|panic| {
+        let what = panic
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| panic.downcast_ref::<&str>().copied())
+            .unwrap_or("unknown");
+        Err(Error::Format {
+            path: path.to_path_buf(),
+            what: format!("corrupt Parquet file (the decoder failed: {what})"),
+        })
+    })
 }
 
 #[cfg(test)]

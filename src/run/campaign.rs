@@ -34,6 +34,9 @@ impl System {
     }
 }
 
+/// Most realizations a campaign may ask for per system.
+pub const MAX_REALIZATIONS: u32 = 100_000;
+
 /// campaign.toml.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -84,8 +87,37 @@ impl CampaignConfig {
                 allowed: ">= 1".into(),
             });
         }
-        for job in c.jobs(Path::new(".")) {
-            job.config.validate()?;
+        // A campaign is days of CPU: bound it before anything is built per realization.
+        if c.realizations > MAX_REALIZATIONS {
+            return Err(Error::Parameter {
+                name: "realizations".into(),
+                value: c.realizations.to_string(),
+                allowed: format!("1 ..= {MAX_REALIZATIONS}"),
+            });
+        }
+        for (k, s) in c.systems.iter().enumerate() {
+            if let Some(j) = c.systems[..k]
+                .iter()
+                .position(|o| o.width == s.width && o.height == s.height)
+            {
+                return Err(Error::Parameter {
+                    name: format!("systems[{k}]"),
+                    value: format!("width = {}, height = {}", s.width, s.height),
+                    allowed: format!("a system not listed before (it repeats systems[{j}])"),
+                });
+            }
+            // Realizations differ only by their seed: validating one per system validates them all.
+            c.job(s, 0, Path::new("."))
+                .config
+                .validate()
+                .map_err(|e| match e {
+                    Error::Parameter { name, value, allowed } => Error::Parameter {
+                        name: format!("systems[{k}]: {name}"),
+                        value,
+                        allowed,
+                    },
+                    other => other,
+                })?;
         }
         Ok(c)
     }
@@ -95,18 +127,23 @@ impl CampaignConfig {
         let mut out = Vec::new();
         for s in &self.systems {
             for r in 0..self.realizations {
-                let mut config = self.run.clone();
-                config.n_grains = s.n_grains();
-                config.model.width = s.width;
-                config.seed = self.seed_base + u64::from(r);
-                config.threads = 1;
-                out.push(Job {
-                    dir: root.join(s.partition(r)),
-                    config,
-                });
+                out.push(self.job(s, r, root));
             }
         }
         out
+    }
+
+    /// Realization `r` of system `s`.
+    fn job(&self, s: &System, r: u32, root: &Path) -> Job {
+        let mut config = self.run.clone();
+        config.n_grains = s.n_grains();
+        config.model.width = s.width;
+        config.seed = self.seed_base.wrapping_add(u64::from(r));
+        config.threads = 1;
+        Job {
+            dir: root.join(s.partition(r)),
+            config,
+        }
     }
 }
 

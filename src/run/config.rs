@@ -127,7 +127,8 @@ impl RunConfig {
 
     /// Nominal height h = int(N/L) (paper Sec. III B).
     pub fn nominal_height(&self) -> u32 {
-        (self.n_grains as f64 / self.model.width).floor() as u32
+        // N = ceil(h L) with a decimal L: N / L can land a rounding error below h (309 / 10.3).
+        (self.n_grains as f64 / self.model.width * (1.0 + 1e-12)).floor() as u32
     }
 
     /// Checks ranges; errors name the key as written in run.toml.
@@ -140,8 +141,12 @@ impl RunConfig {
             },
             other => other,
         })?;
-        if self.n_grains == 0 {
-            return Err(bad("n_grains", 0, ">= 1"));
+        if self.n_grains == 0 || self.n_grains > u32::MAX as usize {
+            return Err(bad(
+                "n_grains",
+                self.n_grains,
+                "1 ..= 4294967295 (grain ids are UInt32)",
+            ));
         }
         if self.threads == 0 {
             return Err(bad("threads", 0, ">= 1"));
@@ -165,11 +170,28 @@ impl RunConfig {
         if t.taps_per_gamma == 0 {
             return Err(bad("tap.taps_per_gamma", 0, ">= 1"));
         }
+        // Tap indices are UInt32, the prepared pack included.
+        if t.gammas.len() as u64 * u64::from(t.taps_per_gamma) >= u64::from(u32::MAX) {
+            return Err(bad(
+                "tap.taps_per_gamma",
+                t.taps_per_gamma,
+                &format!("< 2^32 / {} (tap indices are UInt32)", t.gammas.len()),
+            ));
+        }
+        if !(t.d_phys.is_finite() && (1e-6..=10.0).contains(&t.d_phys)) {
+            return Err(bad("tap.d_phys", t.d_phys, "1e-6 ..= 10 (metres)"));
+        }
         if !(t.frequency_hz.is_finite() && t.frequency_hz > 0.0) {
             return Err(bad("tap.frequency_hz", t.frequency_hz, "> 0"));
         }
-        if !(t.d_phys.is_finite() && t.d_phys > 0.0) {
-            return Err(bad("tap.d_phys", t.d_phys, "> 0 (metres)"));
+        // The cycle must be resolved by the step and fit in a run: 100 ..= 1e9 steps.
+        let cycle = 2.0 * std::f64::consts::PI / (t.omega() * self.model.dt);
+        if !(100.0..=1e9).contains(&cycle) {
+            return Err(bad(
+                "tap.frequency_hz",
+                t.frequency_hz,
+                &format!("a cycle of 100 ..= 1e9 steps (this one has {cycle:.3e})"),
+            ));
         }
         if t.max_settle_steps == 0 {
             return Err(bad("tap.max_settle_steps", 0, ">= 1"));
@@ -193,7 +215,10 @@ impl RunConfig {
 
     /// Total taps stored by a finished run, the prepared pack included.
     pub fn total_taps(&self) -> u32 {
-        1 + self.tap.gammas.len() as u32 * self.tap.taps_per_gamma
+        // Bounded by `validate`; saturating so an unvalidated config cannot overflow.
+        (self.tap.gammas.len() as u32)
+            .saturating_mul(self.tap.taps_per_gamma)
+            .saturating_add(1)
     }
 }
 

@@ -159,6 +159,24 @@ impl Params {
                 &format!("<= t_c/20 = {:.4e} (t_c = {:.4e})", tc / 20.0, tc),
             );
         }
+        // An overdamped contact has no collision time; the undamped half period π sqrt(m_eff/k_n) still
+        // bounds the step, and the explicit dashpot needs γ δt < 2 (γ per unit mass): ask for ≤ 1.
+        let t_el = std::f64::consts::PI * (0.5 * MASS / self.kn).sqrt();
+        if self.dt > t_el / 20.0 {
+            return bad(
+                "dt",
+                self.dt,
+                &format!("<= π sqrt(m_eff/k_n)/20 = {:.4e}", t_el / 20.0),
+            );
+        }
+        let gamma = self.gamma_n.max(self.gamma_t);
+        if gamma * self.dt > 1.0 {
+            return bad(
+                "dt",
+                self.dt,
+                &format!("<= 1/max(γ_n, γ_t) = {:.4e}", 1.0 / gamma),
+            );
+        }
         if self.skin > 2.0 * DIAMETER {
             return bad("skin", self.skin, "<= 2 d");
         }
