@@ -659,7 +659,7 @@ fn run_bench(a: &BenchArgs) -> anyhow::Result<()> {
 }
 
 fn run_bench_chain(a: &BenchChainArgs) -> anyhow::Result<()> {
-    use crate::analysis::voronoi::{bench_points, cell_areas};
+    use crate::analysis::voronoi::{bench_points, cell_areas, delaunay_only};
     use crate::bench_chain::{ChainSize, prepare, time_stages};
     let size = ChainSize {
         runs: a.runs,
@@ -674,8 +674,11 @@ fn run_bench_chain(a: &BenchChainArgs) -> anyhow::Result<()> {
     // Voronoi of 100 000 points on one core: best of 3.
     let pts = bench_points(100_000, 3);
     let ids: Vec<u32> = (0..pts.len() as u32).collect();
-    let mut best = f64::INFINITY;
+    let (mut best, mut spade_only) = (f64::INFINITY, f64::INFINITY);
     for _ in 0..3 {
+        let t0 = Instant::now();
+        std::hint::black_box(delaunay_only(&ids, &pts)?);
+        spade_only = spade_only.min(t0.elapsed().as_secs_f64());
         let t0 = Instant::now();
         let cells = cell_areas(&ids, &pts)?;
         best = best.min(t0.elapsed().as_secs_f64());
@@ -716,6 +719,10 @@ fn run_bench_chain(a: &BenchChainArgs) -> anyhow::Result<()> {
     if let [(t1, s1), (t2, s2), ..] = sums[..] {
         println!("chain speed-up {t2} threads / {t1} thread(s) = {:.2}", s1 / s2);
     }
-    println!("voronoi 100000 points, 1 thread: {best:.3} s (best of 3)");
+    println!(
+        "voronoi 100000 points, 1 thread: {best:.3} s (best of 3); spade's Delaunay alone {spade_only:.3} s, \
+         cell areas {:.3} s",
+        best - spade_only
+    );
     Ok(())
 }

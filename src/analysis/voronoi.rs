@@ -398,6 +398,12 @@ fn unit(state: &mut u64) -> f64 {
     (splitmix64(state) >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
 }
 
+/// Spade's bulk Delaunay alone, with this module's input checks (the benchmark's baseline): the number of
+/// triangles.
+pub fn delaunay_only(ids: &[u32], points: &[[f64; 2]]) -> Result<usize> {
+    Ok(triangulate(ids, points)?.num_inner_faces())
+}
+
 /// `n` uniformly random points in the square [0, √n)² (density 1, like grains of d = 1), from `seed`
 /// (SplitMix64), for benchmarks of [`cell_areas`]. Exact duplicates are possible in principle (53-bit
 /// coordinates) but not for any practical `n`.
