@@ -20,7 +20,7 @@ use crate::analysis::surface::SurfaceParams;
 use crate::bench::{System, settled_engine};
 use crate::error::{Error, Result};
 use crate::io::parquet::{TableWriter, write_table};
-use crate::io::schema::{self, ContactRow, TapRow, configs_batch, contacts_batch, taps_batch};
+use crate::io::schema::{self, TapRow, configs_batch, contacts_batch, taps_batch};
 use crate::run::config::RunConfig;
 use crate::sim::Model;
 
@@ -76,23 +76,7 @@ pub fn prepare(dir: &Path, size: &ChainSize, log: &mut impl FnMut(&str)) -> Resu
         size.grains, size.width
     ));
     let engine = settled_engine(&sys, 11, 600_000)?;
-    let base: Vec<[f64; 3]> = engine
-        .kinematics()
-        .iter()
-        .map(|k| [k.x.x, k.x.y, k.x.z])
-        .collect();
-    let contacts: Vec<ContactRow> = engine
-        .contacts()
-        .iter()
-        .map(|c| ContactRow {
-            i: c.i,
-            j: c.j,
-            point: [c.point.x, c.point.y, c.point.z],
-            normal: [c.normal.x, c.normal.y, c.normal.z],
-            tangential: [c.tangential.x, c.tangential.y, c.tangential.z],
-            overlap: c.overlap,
-        })
-        .collect();
+    let (base, contacts) = crate::run::simulate::static_rows(&engine);
     let cfg = RunConfig {
         n_grains: size.grains,
         model: engine.params().clone(),

@@ -324,23 +324,15 @@ fn tap_row(
     }
 }
 
-/// Writes the parts of one stored tap, then the checkpoint that points past it.
-fn store(
-    dir: &Path,
-    cfg: &RunConfig,
-    engine: &Engine,
-    row: &TapRow,
-    next: Position,
-    s: &mut Summary,
-) -> Result<()> {
-    let t0 = Instant::now();
-    let tap = row.tap;
-    let xyz: Vec<[f64; 3]> = engine
+/// The grain positions and contact rows of the engine's current state, as the configs and contacts tables
+/// store them.
+pub fn static_rows(engine: &Engine) -> (Vec<[f64; 3]>, Vec<ContactRow>) {
+    let xyz = engine
         .kinematics()
         .iter()
         .map(|k| [k.x.x, k.x.y, k.x.z])
         .collect();
-    let contacts: Vec<ContactRow> = engine
+    let contacts = engine
         .contacts()
         .iter()
         .map(|c| ContactRow {
@@ -352,6 +344,21 @@ fn store(
             overlap: c.overlap,
         })
         .collect();
+    (xyz, contacts)
+}
+
+/// Writes the parts of one stored tap, then the checkpoint that points past it.
+fn store(
+    dir: &Path,
+    cfg: &RunConfig,
+    engine: &Engine,
+    row: &TapRow,
+    next: Position,
+    s: &mut Summary,
+) -> Result<()> {
+    let t0 = Instant::now();
+    let tap = row.tap;
+    let (xyz, contacts) = static_rows(engine);
     write_table(
         &part(dir, "configs", tap),
         schema::configs_schema(),
