@@ -38,6 +38,12 @@ pub enum Command {
     /// Seconds per analysis stage over a stored campaign (default 10 runs × 1000 configurations × 2000
     /// grains), 1 and 2 threads side by side, and the Voronoi tessellation of 100 000 points.
     BenchChain(BenchChainArgs),
+    /// Speed against error: each setting that sets a tap's cost (static criterion, settle drag, dt, skin,
+    /// model) against the reference, on one system; prints a Markdown report (and writes it with --out).
+    Levers(LeversArgs),
+    /// Side by side with LAMMPS on the same model and pack, serially: particle-steps per CPU second, steps
+    /// per tap, CPU seconds per static configuration, and the ratios.
+    BenchLammps(BenchLammpsArgs),
     /// One realization: pour, settle, then the descending Γ ramp; every static configuration to Parquet.
     Simulate(SimulateArgs),
     /// Sizes × realizations into a hive-partitioned tree; skips finished runs, resumes unfinished ones.
@@ -235,11 +241,83 @@ pub struct BenchChainArgs {
     pub threads: Vec<usize>,
 }
 
+/// Flags of `tapas bench-lammps`.
+#[derive(Debug, Args)]
+pub struct BenchLammpsArgs {
+    /// The LAMMPS binary (Debian package `lammps`).
+    #[arg(long, default_value = "lmp")]
+    pub lmp: PathBuf,
+    /// Systems as N:L.
+    #[arg(long, value_delimiter = ',', default_value = "546:27.3,2132:53.3")]
+    pub systems: Vec<String>,
+    /// Γ values, descending.
+    #[arg(long, value_delimiter = ',', default_value = "16,6")]
+    pub gammas: Vec<f64>,
+    /// Taps per Γ.
+    #[arg(long, default_value_t = 2)]
+    pub taps: u32,
+    /// Seed of the prepared pack.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Leave out the line of tapas with its fast settings (translational criterion, ballistic flight).
+    #[arg(long)]
+    pub no_fast: bool,
+    /// Runs at a time (LAMMPS and tapas side by side; each serial and timed in CPU seconds).
+    #[arg(long, default_value_t = 2)]
+    pub jobs: usize,
+    /// Working directory of the LAMMPS runs.
+    #[arg(long, default_value = "target/bench-lammps")]
+    pub dir: PathBuf,
+    /// Also write the table to this file (atomically).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Flags of `tapas levers`.
+#[derive(Debug, Args)]
+pub struct LeversArgs {
+    /// Cell width L (d).
+    #[arg(long, default_value_t = 13.3)]
+    pub width: f64,
+    /// Nominal height h (N = ceil(h L)).
+    #[arg(long, default_value_t = 20)]
+    pub height: u32,
+    /// Γ values, descending.
+    #[arg(long, value_delimiter = ',', default_value = "16,6")]
+    pub gammas: Vec<f64>,
+    /// Taps per Γ that are averaged.
+    #[arg(long, default_value_t = 40)]
+    pub taps: u32,
+    /// Taps per Γ discarded first.
+    #[arg(long, default_value_t = 5)]
+    pub warmup: u32,
+    /// Seed of the initial placement.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Layer depth D below the surface.
+    #[arg(long, default_value_t = 10.0)]
+    pub depth: f64,
+    /// Layer thickness T.
+    #[arg(long, default_value_t = 3.0)]
+    pub thickness: f64,
+    /// Only the paired settle levers (no separate chains for dt, skin and the model).
+    #[arg(long)]
+    pub no_chains: bool,
+    /// Tasks at a time (each single-threaded, timed in CPU seconds).
+    #[arg(long, default_value_t = 2)]
+    pub jobs: usize,
+    /// Also write the report to this file (atomically).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Bench(a) => run_bench(&a),
         Command::BenchChain(a) => run_bench_chain(&a),
+        Command::Levers(a) => run_levers(&a),
+        Command::BenchLammps(a) => run_bench_lammps(&a),
         Command::Simulate(a) => run_simulate(&a),
         Command::Campaign(a) => run_campaign_cmd(&a),
         Command::InitConfig => {
@@ -654,6 +732,119 @@ fn run_bench(a: &BenchArgs) -> anyhow::Result<()> {
                 two.particle_steps_per_s / one.particle_steps_per_s
             );
         }
+    }
+    Ok(())
+}
+
+fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
+    use crate::bench_lammps::{BenchSystem, lammps_taps, prepared, table, tapas_taps, work_dir};
+    use crate::sim::pack::StaticCriterion;
+    let mut systems = Vec::new();
+    for s in &a.systems {
+        let bad = || crate::Error::Parameter {
+            name: "--systems".into(),
+            value: s.clone(),
+            allowed: "N:L, e.g. 546:27.3".into(),
+        };
+        let (n, l) = s.split_once(':').ok_or_else(bad)?;
+        systems.push(BenchSystem {
+            n: n.trim().parse().map_err(|_| bad())?,
+            width: l.trim().parse().map_err(|_| bad())?,
+        });
+    }
+    let fast = StaticCriterion {
+        include_rotation: false,
+        ..StaticCriterion::default()
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.jobs.max(1))
+        .build()?;
+    let mut rows = Vec::new();
+    for sys in systems {
+        eprintln!("N = {}, L = {}: preparing the pack", sys.n, sys.width);
+        let engine = prepared(sys, a.seed)?;
+        let dir = work_dir(&a.dir, sys);
+        let plain = engine.params().clone();
+        let jumps = crate::sim::Params {
+            ballistic: true,
+            ..plain.clone()
+        };
+        let (lmp, (reference, quick)) = pool.install(|| {
+            rayon::join(
+                || lammps_taps(&a.lmp, &engine, &a.gammas, a.taps, &dir),
+                || {
+                    rayon::join(
+                        || {
+                            let c = StaticCriterion::default();
+                            tapas_taps(&engine, &plain, &a.gammas, a.taps, &c, "tapas")
+                        },
+                        || {
+                            (!a.no_fast).then(|| {
+                                let label = "tapas, translational criterion + ballistic flight";
+                                tapas_taps(&engine, &jumps, &a.gammas, a.taps, &fast, label)
+                            })
+                        },
+                    )
+                },
+            )
+        });
+        let mut codes = vec![lmp?, reference?];
+        if let Some(q) = quick {
+            codes.push(q?);
+        }
+        rows.push((sys, codes));
+        eprint!("{}", table(&rows));
+    }
+    let text = format!(
+        "{}\nΓ = {:?}, {} taps per Γ from the same prepared pack, seed {}; each code serial, {} at a time; \
+         CPU seconds (LAMMPS: of the child process; tapas: of its thread).\n",
+        table(&rows),
+        a.gammas,
+        a.taps,
+        a.seed,
+        a.jobs
+    );
+    print!("{text}");
+    if let Some(out) = &a.out {
+        crate::run::atomic_write(out, text.as_bytes())?;
+    }
+    Ok(())
+}
+
+fn run_levers(a: &LeversArgs) -> anyhow::Result<()> {
+    use crate::levers::{LeversParams, default_chains, default_settles, measure, report};
+    let layer = crate::analysis::layer::LayerParams {
+        depth: a.depth,
+        thickness: a.thickness,
+        ..Default::default()
+    };
+    layer.validate()?;
+    let p = LeversParams {
+        width: a.width,
+        height: a.height,
+        gammas: a.gammas.clone(),
+        taps_per_gamma: a.taps,
+        warmup: a.warmup,
+        seed: a.seed,
+        layer,
+        settles: default_settles(),
+        chains: if a.no_chains { Vec::new() } else { default_chains() },
+        max_settle_steps: crate::run::config::TapConfig::default().max_settle_steps,
+    };
+    let t0 = Instant::now();
+    let m = measure(&p, a.jobs, |l| {
+        eprintln!("[{:.0} s] {l}", t0.elapsed().as_secs_f64())
+    })?;
+    let text = format!(
+        "{}\n(tapas {} levers, {:.0} s wall on {} jobs)\n",
+        report(&p, &m),
+        env!("CARGO_PKG_VERSION"),
+        t0.elapsed().as_secs_f64(),
+        a.jobs
+    );
+    print!("{text}");
+    if let Some(out) = &a.out {
+        crate::run::atomic_write(out, text.as_bytes())?;
     }
     Ok(())
 }

@@ -5,9 +5,12 @@
 pub mod analysis;
 pub mod bench;
 pub mod bench_chain;
+pub mod bench_lammps;
 pub mod cli;
+pub mod cputime;
 pub mod error;
 pub mod io;
+pub mod levers;
 pub mod plot;
 pub mod run;
 pub mod sim;

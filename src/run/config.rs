@@ -206,6 +206,22 @@ impl RunConfig {
         if !(0.0..=1.0).contains(&s.min_support) {
             return Err(bad("static.min_support", s.min_support, "[0, 1]"));
         }
+        // An explicit drag is stable for c dt < 2; far below that it does not change the step's accuracy.
+        let c_max = 0.1 / self.model.dt;
+        if !(s.damping.is_finite() && (0.0..=c_max).contains(&s.damping)) {
+            return Err(bad(
+                "static.damping",
+                s.damping,
+                &format!("[0, 0.1/dt = {c_max}]"),
+            ));
+        }
+        if s.damping > 0.0 && !(s.damping_below.is_finite() && s.damping_below > 0.0) {
+            return Err(bad(
+                "static.damping_below",
+                s.damping_below,
+                "> 0 when damping > 0",
+            ));
+        }
         let p = &self.prepare;
         if !(p.area_fraction > 0.0 && p.area_fraction <= 0.5) {
             return Err(bad("prepare.area_fraction", p.area_fraction, "(0, 0.5]"));
@@ -236,6 +252,9 @@ pub fn commented_default() -> String {
          #        checks `check_every` steps apart, with the walls carrying >= min_support of the weight; then,\n\
          #        if include_rotation, up to rotation_grace_steps more until translational + rotational KE is\n\
          #        below the threshold too (otherwise the tap is stored with rotation_settled = false).\n\
+         #        Opt-in settle acceleration: damping = c > 0 puts a drag -c m v, -c I w on every grain once\n\
+         #        the bed has landed and its KE per grain is below damping_below, until the criterion holds;\n\
+         #        the criterion must then hold again without the drag (README, speed against error).\n\
          # [prepare]: dilute random column and its settle cap.\n\n{body}"
     )
 }

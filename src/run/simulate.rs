@@ -80,8 +80,18 @@ pub enum Mode {
 fn metadata(cfg: &RunConfig, table: &str) -> Vec<(String, String)> {
     vec![
         ("tapas.table".into(), table.into()),
-        ("tapas.run".into(), serde_json::to_string(cfg).unwrap_or_default()),
+        ("tapas.run".into(), run_metadata(cfg)),
     ]
+}
+
+/// The run's parameters as stored in every file: all of run.toml but `threads`, an execution setting that
+/// does not change a bit of the results, so files are byte-identical for any thread count.
+fn run_metadata(cfg: &RunConfig) -> String {
+    let mut v = serde_json::to_value(cfg).unwrap_or_default();
+    if let Some(m) = v.as_object_mut() {
+        m.remove("threads");
+    }
+    v.to_string()
 }
 
 fn part(dir: &Path, table: &str, tap: u32) -> PathBuf {
@@ -256,20 +266,7 @@ fn run_tap(engine: &mut Engine, cfg: &RunConfig, gamma: f64, pos: Position) -> R
     let omega = cfg.tap.omega();
     let amplitude = cfg.tap.amplitude(gamma);
     let start = engine.step_index();
-    engine.start_tap(amplitude, omega);
-    let mut zcm_max = engine.center_of_mass_z();
-    let cycle_end = match engine.drive() {
-        crate::sim::Drive::Tap {
-            start_step,
-            cycle_steps,
-            ..
-        } => start_step + cycle_steps,
-        crate::sim::Drive::Rest => start,
-    };
-    while engine.step_index() < cycle_end {
-        engine.run(ZCM_SAMPLE_EVERY.min(cycle_end - engine.step_index()))?;
-        zcm_max = zcm_max.max(engine.center_of_mass_z());
-    }
+    let mut zcm_max = run_cycle(engine, amplitude, omega)?;
     let cycle_steps = engine.step_index() - start;
     let out = settle(engine, &cfg.static_criterion, cfg.tap.max_settle_steps, |e| {
         zcm_max = zcm_max.max(e.center_of_mass_z());
@@ -284,6 +281,27 @@ fn run_tap(engine: &mut Engine, cfg: &RunConfig, gamma: f64, pos: Position) -> R
         &out,
         zcm_max,
     ))
+}
+
+/// One cycle of the cell, A sin ωt (paper Sec. II); returns the largest centre-of-mass height seen (sampled
+/// every `ZCM_SAMPLE_EVERY` steps). The drive stays set: the settle's criterion checks that it finished.
+pub fn run_cycle(engine: &mut Engine, amplitude: f64, omega: f64) -> Result<f64> {
+    let start = engine.step_index();
+    engine.start_tap(amplitude, omega);
+    let mut zcm_max = engine.center_of_mass_z();
+    let cycle_end = match engine.drive() {
+        crate::sim::Drive::Tap {
+            start_step,
+            cycle_steps,
+            ..
+        } => start_step + cycle_steps,
+        crate::sim::Drive::Rest => start,
+    };
+    while engine.step_index() < cycle_end {
+        engine.run(ZCM_SAMPLE_EVERY.min(cycle_end - engine.step_index()))?;
+        zcm_max = zcm_max.max(engine.center_of_mass_z());
+    }
+    Ok(zcm_max)
 }
 
 /// The taps-table row of the state just settled: `ids` = (tap, Γ index, tap within Γ), `drive` = (Γ, A, ω).

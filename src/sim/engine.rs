@@ -16,6 +16,7 @@ use rayon::prelude::*;
 
 use super::cell::{Cell, Drive, N_WALLS, WALLS, Wall};
 use super::contact::{ContactInput, ContactLaw, pair_geometry, torque};
+use super::flight;
 use super::neighbor::{NeighborList, PairSlot};
 use super::params::{DIAMETER, INERTIA, MASS, Model, Params, RADIUS};
 use crate::error::{Error, Result};
@@ -108,6 +109,8 @@ pub struct Snapshot {
 }
 
 const PAIR_CHUNK: usize = 512;
+/// Shortest contact-free stretch worth a jump (the all-pairs search costs about as much as a few steps).
+const MIN_JUMP: u64 = 20;
 const GRAIN_CHUNK: usize = 256;
 
 /// The engine: state, contact histories and neighbour list of one cell of grains.
@@ -124,6 +127,11 @@ pub struct Engine {
     drive: Drive,
     pool: Option<rayon::ThreadPool>,
     scratch: Vec<Vector3<f64>>,
+    damping: f64,
+    /// Step before which the current contact-free flight is known to last (see [`Engine::run`]).
+    free_until: u64,
+    /// Steps jumped over in free flight so far (a diagnostic; not part of a snapshot).
+    jumped: u64,
 }
 
 /// Constants the kernels need, copied out of the engine so the kernels borrow nothing mutable from it.
@@ -137,6 +145,7 @@ struct StepConsts {
     update_history: bool,
     z_cell: f64,
     v_cell: f64,
+    damping: f64,
 }
 
 /// Largest overlap initial positions may have [d]: a pack restored from a static state overlaps by ~1e-4.
@@ -195,6 +204,9 @@ impl Engine {
             drive: Drive::Rest,
             pool,
             scratch: Vec::with_capacity(n),
+            damping: 0.0,
+            free_until: 0,
+            jumped: 0,
         };
         // Builds the neighbour list once; the first force evaluation uses it.
         engine.check_pair_overlaps()?;
@@ -263,6 +275,9 @@ impl Engine {
             drive: snap.drive,
             pool: make_pool(threads)?,
             scratch: Vec::with_capacity(n),
+            damping: 0.0,
+            free_until: 0,
+            jumped: 0,
         })
     }
 
@@ -339,16 +354,36 @@ impl Engine {
 
     /// Sets a grain's velocity (tests, initial conditions). Takes effect from the next step.
     pub fn set_velocity(&mut self, i: usize, v: Vector3<f64>) {
+        self.free_until = 0;
         self.kin[i].v = v;
         self.apply_constraints(i);
     }
     /// Sets a grain's angular velocity.
     pub fn set_angular_velocity(&mut self, i: usize, w: Vector3<f64>) {
+        self.free_until = 0;
         self.kin[i].w = w;
         self.apply_constraints(i);
     }
+    /// Sets a viscous drag −c m v, −c I ω on every grain (rate `c` [1/time], 0 = none). Used only to
+    /// shorten the end of a settle (`StaticCriterion::damping`); not part of a snapshot.
+    pub fn set_damping(&mut self, c: f64) {
+        self.free_until = 0;
+        self.damping = c;
+    }
+
+    /// Steps jumped over in contact-free flight (`Params::ballistic`) since this engine was made.
+    pub fn jumped_steps(&self) -> u64 {
+        self.jumped
+    }
+
+    /// The current viscous drag rate.
+    pub fn damping(&self) -> f64 {
+        self.damping
+    }
+
     /// Sets a constant external force on grain i (e.g. a push at its centre), applied every step.
     pub fn set_external_force(&mut self, i: usize, f: Vector3<f64>) {
+        self.free_until = 0;
         if self.external.is_empty() {
             self.external = vec![Vector3::zeros(); self.kin.len()];
         }
@@ -366,10 +401,12 @@ impl Engine {
 
     /// Starts one cycle of the cell at the current step.
     pub fn start_tap(&mut self, amplitude: f64, omega: f64) {
+        self.free_until = 0;
         self.drive = Drive::tap(self.step, amplitude, omega, self.params.dt);
     }
     /// Puts the cell to rest (it must be at z = 0 for the state to be consistent).
     pub fn stop_drive(&mut self) {
+        self.free_until = 0;
         self.drive = Drive::Rest;
     }
 
@@ -458,6 +495,7 @@ impl Engine {
             update_history,
             z_cell: self.drive.z(self.step, self.params.dt),
             v_cell: self.drive.velocity(self.step, self.params.dt),
+            damping: self.damping,
         }
     }
 
@@ -540,12 +578,90 @@ impl Engine {
         Ok(())
     }
 
-    /// `n` steps.
+    /// `n` steps. With `Params::ballistic`, stretches of contact-free flight inside them are jumped over
+    /// in one exact parabolic update (module `flight`); the engine still ends `n` steps later.
     pub fn run(&mut self, n: u64) -> Result<()> {
-        for _ in 0..n {
+        let end = self.step + n;
+        if self.params.ballistic {
+            if self.free_until <= self.step {
+                self.free_until = self.step + self.flight_steps();
+            }
+            let k = self.free_until.min(end).saturating_sub(self.step);
+            if k >= MIN_JUMP {
+                self.jump(k);
+            }
+        }
+        while self.step < end {
             self.step()?;
         }
         Ok(())
+    }
+
+    /// Whole steps of contact-free flight ahead: 0 unless the cell is at rest, no contact is open and no
+    /// drag or external force acts; otherwise the steps until just before the first pair or wall contact
+    /// (0.999 of its time, less one step).
+    fn flight_steps(&self) -> u64 {
+        let open_pair = self.nlist.pairs.iter().any(|p| p.overlap > 0.0);
+        let open_wall = self.walls.iter().any(|w| w.overlap.iter().any(|&o| o > 0.0));
+        if open_pair
+            || open_wall
+            || self.damping > 0.0
+            || !self.external.is_empty()
+            || !self.drive.finished(self.step)
+        {
+            return 0;
+        }
+        let dt = self.params.dt;
+        let horizon = (MIN_JUMP as f64 + 1.0) * dt;
+        let c = &self.cell;
+        let g = self.params.gravity;
+        let mut t = f64::INFINITY;
+        for k in &self.kin {
+            t = t.min(flight::linear_exit_time(k.x.x, k.v.x, RADIUS, c.width - RADIUS));
+            if c.has_front_back {
+                t = t.min(flight::linear_exit_time(
+                    k.x.y,
+                    k.v.y,
+                    RADIUS,
+                    c.thickness - RADIUS,
+                ));
+            }
+            t = t.min(flight::fall_time(k.x.z, k.v.z, g, RADIUS));
+        }
+        // All pairs: in flight the list covers only d + skin, and grains cross that in a few steps.
+        for (i, a) in self.kin.iter().enumerate() {
+            if t < horizon {
+                return 0;
+            }
+            for b in &self.kin[i + 1..] {
+                t = t.min(flight::pair_contact_time(&(b.x - a.x), &(b.v - a.v), DIAMETER));
+            }
+        }
+        let steps = (0.999 * t / dt).floor() - 1.0;
+        if steps.is_finite() && steps >= MIN_JUMP as f64 {
+            steps.min(1e15) as u64
+        } else {
+            0
+        }
+    }
+
+    /// `k` steps of free flight at once: the velocity-Verlet result for a constant force, exactly; then a
+    /// fresh neighbour list (no contact is open, so no history is lost).
+    fn jump(&mut self, k: u64) {
+        let t = k as f64 * self.params.dt;
+        let planar = self.params.model == Model::Planar;
+        for (g, l) in self.kin.iter_mut().zip(&self.loads) {
+            let a = l.f / MASS;
+            g.x += g.v * t + a * (0.5 * t * t);
+            g.v += a * t;
+            if planar {
+                g.v.y = 0.0;
+            }
+        }
+        self.step += k;
+        self.jumped += k;
+        self.rebuild();
+        self.compute_forces(false);
     }
 
     fn non_finite_error(&self) -> Error {
@@ -708,6 +824,11 @@ fn grain_kernel(
             f += e;
         }
         let mut t = Vector3::zeros();
+        if c.damping > 0.0 {
+            // Settle acceleration (opt-in): a drag on the half-step velocities, as LAMMPS `fix viscous`.
+            f -= g.v * (MASS * c.damping);
+            t -= g.w * (INERTIA * c.damping);
+        }
         for p in &pairs[nl.row_start[i] as usize..nl.row_start[i + 1] as usize] {
             f += p.force;
             t += p.torque;

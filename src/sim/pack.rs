@@ -111,6 +111,21 @@ pub struct StaticCriterion {
     /// Minimum fraction of the bed's weight the walls must carry: at the apex of a flight nothing touches
     /// the base, so a stop there is impossible whatever the kinetic energy.
     pub min_support: f64,
+    /// Settle acceleration (0 = off, the reference): once the bed has landed (cell at rest, walls carrying
+    /// `min_support`) and the translational energy per grain is below `damping_below`, a viscous drag of
+    /// this rate [1/time] on every grain's velocity and spin until the criterion holds; then the drag is
+    /// removed and the criterion must hold again without it, so the stored state is static by the same
+    /// test as the reference. Drag vanishes at rest, so it adds no equilibrium states; it only picks among
+    /// them faster. Its effect on the observables is measured by `tapas levers`.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub damping: f64,
+    /// Translational kinetic energy per grain [m g d] below which the drag starts.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub damping_below: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl Default for StaticCriterion {
@@ -122,6 +137,8 @@ impl Default for StaticCriterion {
             check_every: 100,
             confirmations: 2,
             min_support: 0.9,
+            damping: 0.0,
+            damping_below: 0.0,
         }
     }
 }
@@ -189,6 +206,42 @@ fn run_until(
     Ok((steps, false))
 }
 
+/// Phase 1 with the drag of `StaticCriterion::damping`: undamped until the bed has landed and its
+/// translational energy is below `damping_below`; damped until the phase-1 test (and, with
+/// `include_rotation`, the total-energy test) holds; then undamped until the phase-1 test holds again.
+fn damped_static(
+    engine: &mut Engine,
+    c: &StaticCriterion,
+    max_steps: u64,
+    observe: &mut impl FnMut(&Engine),
+) -> Result<(u64, bool)> {
+    let landed = |e: &Engine| {
+        e.kinetic_energy().translational < c.damping_below
+            && c.support(e) >= c.min_support
+            && e.drive().finished(e.step_index())
+    };
+    let once = StaticCriterion {
+        confirmations: 1,
+        ..*c
+    };
+    let (s0, ok) = run_until(engine, &once, max_steps, observe, landed)?;
+    if !ok {
+        return Ok((s0, false));
+    }
+    engine.set_damping(c.damping);
+    let damped = run_until(engine, c, max_steps - s0, observe, |e| {
+        if c.include_rotation {
+            c.holds_total(e)
+        } else {
+            c.holds(e)
+        }
+    });
+    engine.set_damping(0.0);
+    let (s1, _) = damped?;
+    let (s2, ok) = run_until(engine, c, max_steps - s0 - s1, observe, |e| c.holds(e))?;
+    Ok((s0 + s1 + s2, ok))
+}
+
 /// Integrates until the static criterion holds (phase 1, at most `max_steps`), then, if asked, until the
 /// rotational energy has decayed too (phase 2, at most `rotation_grace_steps`). `observe` is called at every
 /// check (e.g. for the flight's maximum height).
@@ -198,8 +251,11 @@ pub fn settle(
     max_steps: u64,
     mut observe: impl FnMut(&Engine),
 ) -> Result<SettleOutcome> {
-    let (steps_static, reached) =
-        run_until(engine, criterion, max_steps, &mut observe, |e| criterion.holds(e))?;
+    let (steps_static, reached) = if criterion.damping > 0.0 {
+        damped_static(engine, criterion, max_steps, &mut observe)?
+    } else {
+        run_until(engine, criterion, max_steps, &mut observe, |e| criterion.holds(e))?
+    };
     if !reached || !criterion.include_rotation {
         return Ok(SettleOutcome {
             steps: steps_static,

@@ -56,6 +56,10 @@ pub struct Params {
     pub gravity: f64,
     /// Overlap at which the run is stopped as unphysical [d].
     pub max_overlap: f64,
+    /// Jump over contact-free flight in one exact parabolic update instead of stepping (module `flight`):
+    /// the same trajectory up to rounding, fewer steps after strong taps.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub ballistic: bool,
 }
 
 /// Grain diameter (the unit of length).
@@ -83,6 +87,7 @@ impl Default for Params {
             skin: 0.2,
             gravity: 1.0,
             max_overlap: 0.1,
+            ballistic: false,
         }
     }
 }

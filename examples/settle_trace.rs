@@ -1,0 +1,37 @@
+//! Prints the kinetic energy and wall support every 2000 steps of one tap's settle (diagnostic).
+use tapas::run::config::TapConfig;
+use tapas::run::simulate::run_cycle;
+use tapas::sim::pack::{DEFAULT_AREA_FRACTION, StaticCriterion, random_column, settle};
+use tapas::sim::{Engine, Params};
+
+fn main() {
+    let args: Vec<f64> = std::env::args().skip(1).map(|a| a.parse().unwrap()).collect();
+    let (width, n, gamma) = (args[0], args[1] as usize, args[2]);
+    let params = Params {
+        width,
+        ..Params::default()
+    };
+    let c = StaticCriterion::default();
+    let pos = random_column(&params, n, 1, DEFAULT_AREA_FRACTION).unwrap();
+    let mut e = Engine::new(params, &pos, 1).unwrap();
+    settle(&mut e, &c, 3_000_000, |_| {}).unwrap();
+    e.stop_drive();
+    let tap = TapConfig::default();
+    for k in 0..2 {
+        let s0 = e.step_index();
+        run_cycle(&mut e, tap.amplitude(gamma), tap.omega()).unwrap();
+        let mut last = 0;
+        let out = settle(&mut e, &c, 3_000_000, |e| {
+            let s = e.step_index() - s0;
+            if s - last >= 5000 {
+                last = s;
+                let ke = e.kinetic_energy();
+                let vmax = e.kinematics().iter().map(|k| k.v.norm()).fold(0.0, f64::max);
+                let nc = e.contacts().len();
+                println!("tap {k} step {s} contacts {nc} ke_t {:.3e} ke_r {:.3e} vmax {:.3e} support {:.3} zcm {:.4}", ke.translational, ke.rotational, vmax, c.support(e), e.center_of_mass_z());
+            }
+        }).unwrap();
+        e.stop_drive();
+        println!("tap {k}: static at {} total {}", out.steps_static, out.steps);
+    }
+}

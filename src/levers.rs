@@ -1,0 +1,585 @@
+//! `tapas levers`: speed against error of the settings that set a tap's cost — the static criterion and
+//! its threshold, the opt-in settle drag, the time step, the neighbour-list skin and the model — each
+//! against the reference setting (DESIGN §1: dt 1e-4, KE 1e-6 translational + rotational, no drag).
+//!
+//! Settle levers are measured **paired**: every tap of one reference chain is stopped after its cycle, and
+//! each settle variant continues from that same state; the chain goes on with the reference. The change of
+//! an observable is then the mean of per-tap differences, whose standard error is far smaller than the
+//! tap-to-tap fluctuation. Levers that act during the cycle (dt, skin, model) change the trajectory from its
+//! first step on, and are measured as separate chains: stationary means per Γ with standard errors
+//! corrected for the lag-1 correlation of successive taps.
+
+use std::fmt::Write as _;
+
+use rayon::prelude::*;
+
+use crate::analysis::layer::{LayerParams, layer_members};
+use crate::analysis::stress::{Contact, force_moments, trace_xz};
+use crate::analysis::surface::{SurfaceParams, depths, surface};
+use crate::analysis::voronoi::{CellArea, cell_areas, phi_local};
+use crate::cputime;
+use crate::error::{Error, Result};
+use crate::run::config::TapConfig;
+use crate::run::simulate::run_cycle;
+use crate::sim::pack::{DEFAULT_AREA_FRACTION, StaticCriterion, random_column, settle};
+use crate::sim::{Engine, Model, Params};
+
+/// The layer observables of one static configuration (paper Sec. III C), computed in process with the
+/// same functions as the stages.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Obs {
+    /// φ_conf: mean Voronoi φ_local over the layer.
+    pub phi: f64,
+    /// Layer mean of Tr Σ = Σxx + Σzz (negative under compression).
+    pub trace: f64,
+    /// Centre-of-mass height of the whole pack.
+    pub zcm: f64,
+    /// Layer population N_a.
+    pub n_a: usize,
+}
+
+/// φ_conf, Tr Σ and z_cm of the engine's current state, for the layer `layer` below the default surface.
+pub fn observe(engine: &Engine, layer: &LayerParams) -> Result<Obs> {
+    let width = engine.params().width;
+    let kin = engine.kinematics();
+    let xs: Vec<f64> = kin.iter().map(|k| k.x.x).collect();
+    let zs: Vec<f64> = kin.iter().map(|k| k.x.z).collect();
+    let profile = surface(&xs, &zs, width, &SurfaceParams::default())?;
+    let members = layer_members(&xs, &depths(&profile, &xs, &zs), width, layer)?;
+    let ids: Vec<u32> = (0..kin.len() as u32).collect();
+    let points: Vec<[f64; 2]> = xs.iter().zip(&zs).map(|(&x, &z)| [x, z]).collect();
+    let areas = cell_areas(&ids, &points)?;
+    let positions: Vec<[f64; 3]> = kin.iter().map(|k| [k.x.x, k.x.y, k.x.z]).collect();
+    let contacts: Vec<Contact> = engine
+        .contacts()
+        .iter()
+        .map(|c| {
+            let f = c.normal + c.tangential;
+            Contact {
+                i: c.i,
+                j: c.j,
+                point: [c.point.x, c.point.y, c.point.z],
+                force_on_i: [f.x, f.y, f.z],
+            }
+        })
+        .collect();
+    let sigma = force_moments(&contacts, &positions)?;
+    let (mut phi, mut trace, mut n_a) = (0.0, 0.0, 0usize);
+    for (i, _) in members.iter().enumerate().filter(|(_, m)| **m) {
+        let CellArea::Bounded(a) = areas[i] else {
+            return Err(Error::Geometry(format!(
+                "layer grain {i} has an unbounded Voronoi cell"
+            )));
+        };
+        phi += phi_local(a);
+        trace += trace_xz(&sigma[i]);
+        n_a += 1;
+    }
+    if n_a == 0 {
+        return Err(Error::Geometry(format!(
+            "the layer D{} T{} is empty: the column is too short for it",
+            layer.depth, layer.thickness
+        )));
+    }
+    Ok(Obs {
+        phi: phi / n_a as f64,
+        trace: trace / n_a as f64,
+        zcm: engine.center_of_mass_z(),
+        n_a,
+    })
+}
+
+/// A settle variant (paired lever).
+#[derive(Debug, Clone)]
+pub struct SettleVariant {
+    /// Label in the report.
+    pub name: String,
+    /// Its static criterion.
+    pub criterion: StaticCriterion,
+    /// Whether contact-free flight is jumped over (`Params::ballistic`).
+    pub ballistic: bool,
+}
+
+/// A chain variant (unpaired lever): model parameters and criterion of a whole chain.
+#[derive(Debug, Clone)]
+pub struct ChainVariant {
+    /// Label in the report.
+    pub name: String,
+    /// Engine parameters (width is overwritten with the system's).
+    pub params: Params,
+    /// Static criterion.
+    pub criterion: StaticCriterion,
+}
+
+/// What `tapas levers` measures.
+#[derive(Debug, Clone)]
+pub struct LeversParams {
+    /// Cell width L.
+    pub width: f64,
+    /// Nominal height h (N = ceil(h L)).
+    pub height: u32,
+    /// Γ values, one descending ramp.
+    pub gammas: Vec<f64>,
+    /// Taps per Γ that are averaged.
+    pub taps_per_gamma: u32,
+    /// Taps per Γ discarded first (the ramp's memory of the previous Γ).
+    pub warmup: u32,
+    /// Seed of the initial placement.
+    pub seed: u64,
+    /// Layer of the observables.
+    pub layer: LayerParams,
+    /// Settle variants; the first is the reference.
+    pub settles: Vec<SettleVariant>,
+    /// Chain variants (the paired run's reference chain is their reference).
+    pub chains: Vec<ChainVariant>,
+    /// Step cap of one settle.
+    pub max_settle_steps: u64,
+}
+
+impl LeversParams {
+    /// Grains N = ceil(h L).
+    pub fn n_grains(&self) -> usize {
+        (f64::from(self.height) * self.width).ceil() as usize
+    }
+}
+
+/// The default settle variants: the reference, the translational-only criterion, thresholds 1e-5 and 1e-7,
+/// ballistic flight, translational only with ballistic flight, and the drag.
+pub fn default_settles() -> Vec<SettleVariant> {
+    let r = StaticCriterion::default();
+    let mk = |name: &str, criterion: StaticCriterion, ballistic: bool| SettleVariant {
+        name: name.into(),
+        criterion,
+        ballistic,
+    };
+    let trans = StaticCriterion {
+        include_rotation: false,
+        ..r
+    };
+    vec![
+        mk("reference (KE 1e-6, trans+rot)", r, false),
+        mk("translational only", trans, false),
+        mk(
+            "KE 1e-5",
+            StaticCriterion {
+                ke_threshold: 1e-5,
+                ..r
+            },
+            false,
+        ),
+        mk(
+            "KE 1e-7",
+            StaticCriterion {
+                ke_threshold: 1e-7,
+                ..r
+            },
+            false,
+        ),
+        mk("ballistic flight", r, true),
+        mk("translational only + ballistic", trans, true),
+        mk(
+            "drag 5 below KE 1e-3",
+            StaticCriterion {
+                damping: 5.0,
+                damping_below: 1e-3,
+                ..r
+            },
+            false,
+        ),
+    ]
+}
+
+/// The default chain variants: dt 2e-4 and 5e-5, skin 0.4, the planar model.
+pub fn default_chains() -> Vec<ChainVariant> {
+    let p = Params::default();
+    let c = StaticCriterion::default();
+    let mk = |name: &str, params: Params| ChainVariant {
+        name: name.into(),
+        params,
+        criterion: c,
+    };
+    vec![
+        mk(
+            "dt 2e-4",
+            Params {
+                dt: 2e-4,
+                ..p.clone()
+            },
+        ),
+        mk(
+            "dt 5e-5",
+            Params {
+                dt: 5e-5,
+                ..p.clone()
+            },
+        ),
+        mk(
+            "skin 0.1",
+            Params {
+                skin: 0.1,
+                ..p.clone()
+            },
+        ),
+        mk(
+            "skin 0.4",
+            Params {
+                skin: 0.4,
+                ..p.clone()
+            },
+        ),
+        mk(
+            "2D model",
+            Params {
+                model: Model::Planar,
+                ..p
+            },
+        ),
+    ]
+}
+
+/// One settle of one tap.
+#[derive(Debug, Clone, Copy)]
+pub struct Sample {
+    /// Observables at rest.
+    pub obs: Obs,
+    /// Steps of the settle.
+    pub settle_steps: u64,
+    /// CPU seconds of the cycle plus this settle (cost of one static configuration).
+    pub cpu: f64,
+    /// Whether the criterion was met before the cap.
+    pub reached: bool,
+    /// Largest distance of a grain from where the reference settle put it (0 for the reference).
+    pub max_shift: f64,
+}
+
+/// Everything measured: `paired[g][t][v]` for Γ index g, averaged tap t, settle variant v; `chains[c][g][t]`.
+#[derive(Debug, Clone)]
+pub struct Measured {
+    /// Paired settles.
+    pub paired: Vec<Vec<Vec<Sample>>>,
+    /// Chain variants.
+    pub chains: Vec<Vec<Vec<Sample>>>,
+}
+
+fn settled_pack(p: &LeversParams, params: &Params, c: &StaticCriterion) -> Result<Engine> {
+    let pos = random_column(params, p.n_grains(), p.seed, DEFAULT_AREA_FRACTION)?;
+    let mut e = Engine::new(params.clone(), &pos, 1)?;
+    settle(&mut e, c, p.max_settle_steps, |_| {})?;
+    e.stop_drive();
+    Ok(e)
+}
+
+fn max_shift(a: &Engine, b: &Engine) -> f64 {
+    a.kinematics()
+        .iter()
+        .zip(b.kinematics())
+        .map(|(p, q)| (p.x - q.x).norm())
+        .fold(0.0, f64::max)
+}
+
+/// The paired run: one reference chain; after each cycle every settle variant from the same state.
+fn paired(p: &LeversParams, log: &(impl Fn(&str) + Sync)) -> Result<Vec<Vec<Vec<Sample>>>> {
+    let params = Params {
+        width: p.width,
+        ..Params::default()
+    };
+    let tap = TapConfig::default();
+    let reference = p.settles[0].criterion;
+    let mut engine = settled_pack(p, &params, &reference)?;
+    let mut out = Vec::new();
+    for &gamma in &p.gammas {
+        let mut taps = Vec::new();
+        for t in 0..p.warmup + p.taps_per_gamma {
+            let (zmax, cycle_cpu) =
+                cputime::timed(|| run_cycle(&mut engine, tap.amplitude(gamma), tap.omega()));
+            zmax?;
+            let snap = engine.snapshot();
+            let settled: Vec<Result<(Engine, u64, bool, f64)>> = p
+                .settles
+                .par_iter()
+                .map(|v| {
+                    let vp = Params {
+                        ballistic: v.ballistic,
+                        ..params.clone()
+                    };
+                    let mut e = Engine::from_snapshot(vp, &snap, 1)?;
+                    let (out, cpu) =
+                        cputime::timed(|| settle(&mut e, &v.criterion, p.max_settle_steps, |_| {}));
+                    let out = out?;
+                    e.stop_drive();
+                    Ok((e, out.steps, out.reached, cpu))
+                })
+                .collect();
+            let settled = settled.into_iter().collect::<Result<Vec<_>>>()?;
+            if t >= p.warmup {
+                let mut row = Vec::new();
+                for (e, steps, reached, cpu) in &settled {
+                    row.push(Sample {
+                        obs: observe(e, &p.layer)?,
+                        settle_steps: *steps,
+                        cpu: cycle_cpu + cpu,
+                        reached: *reached,
+                        max_shift: max_shift(e, &settled[0].0),
+                    });
+                }
+                taps.push(row);
+            }
+            engine = settled.into_iter().next().map(|s| s.0).ok_or_else(|| {
+                Error::Geometry("no settle variants: the first one is the reference".into())
+            })?;
+            log(&format!(
+                "paired: Γ = {gamma}, tap {}/{}",
+                t + 1,
+                p.warmup + p.taps_per_gamma
+            ));
+        }
+        out.push(taps);
+    }
+    Ok(out)
+}
+
+/// One chain variant: its own prepared pack and ramp, observables after every averaged tap.
+fn chain(p: &LeversParams, v: &ChainVariant, log: &(impl Fn(&str) + Sync)) -> Result<Vec<Vec<Sample>>> {
+    let params = Params {
+        width: p.width,
+        ..v.params.clone()
+    };
+    params.validate()?;
+    let tap = TapConfig::default();
+    let mut engine = settled_pack(p, &params, &v.criterion)?;
+    let mut out = Vec::new();
+    for &gamma in &p.gammas {
+        let mut taps = Vec::new();
+        for t in 0..p.warmup + p.taps_per_gamma {
+            let (res, cpu) = cputime::timed(|| -> Result<(u64, bool)> {
+                run_cycle(&mut engine, tap.amplitude(gamma), tap.omega())?;
+                let o = settle(&mut engine, &v.criterion, p.max_settle_steps, |_| {})?;
+                engine.stop_drive();
+                Ok((o.steps, o.reached))
+            });
+            let (steps, reached) = res?;
+            if t >= p.warmup {
+                taps.push(Sample {
+                    obs: observe(&engine, &p.layer)?,
+                    settle_steps: steps,
+                    cpu,
+                    reached,
+                    max_shift: f64::NAN,
+                });
+            }
+        }
+        log(&format!("chain {}: Γ = {gamma} done", v.name));
+        out.push(taps);
+    }
+    Ok(out)
+}
+
+/// Runs the paired experiment and the chains, `jobs` at a time (each task single-threaded, so its CPU
+/// seconds are its own).
+pub fn measure(p: &LeversParams, jobs: usize, log: impl Fn(&str) + Sync) -> Result<Measured> {
+    if p.settles.is_empty() || p.gammas.is_empty() || p.taps_per_gamma < 2 {
+        return Err(Error::Parameter {
+            name: "levers".into(),
+            value: format!(
+                "{} settle variants, {} Γ values, {} taps per Γ",
+                p.settles.len(),
+                p.gammas.len(),
+                p.taps_per_gamma
+            ),
+            allowed: "at least one variant (the reference), one Γ and 2 taps per Γ".into(),
+        });
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.max(1))
+        .build()
+        .map_err(|e| Error::Parameter {
+            name: "--jobs".into(),
+            value: jobs.to_string(),
+            allowed: format!("a thread count the system can start ({e})"),
+        })?;
+    pool.install(|| {
+        let (pa, ch) = rayon::join(
+            || paired(p, &log),
+            || {
+                p.chains
+                    .par_iter()
+                    .map(|v| chain(p, v, &log))
+                    .collect::<Result<Vec<_>>>()
+            },
+        );
+        Ok(Measured {
+            paired: pa?,
+            chains: ch?,
+        })
+    })
+}
+
+/// Mean and standard error of `x`, the error inflated by the lag-1 autocorrelation ρ of the sequence as
+/// sqrt((1 + ρ)/(1 − ρ)) (ρ clamped to [0, 0.9]): successive taps are not independent.
+pub fn mean_se(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    if x.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let m = x.iter().sum::<f64>() / n;
+    if x.len() < 2 {
+        return (m, f64::NAN);
+    }
+    let var = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0);
+    let c1 = x.windows(2).map(|w| (w[0] - m) * (w[1] - m)).sum::<f64>() / (n - 1.0);
+    let rho = if var > 0.0 {
+        (c1 / var).clamp(0.0, 0.9)
+    } else {
+        0.0
+    };
+    (m, (var / n).sqrt() * ((1.0 + rho) / (1.0 - rho)).sqrt())
+}
+
+/// Mean and plain standard error (independent samples, e.g. paired differences).
+pub fn mean_se_indep(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+    (m, (var / n).sqrt())
+}
+
+fn mean(x: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = x.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+    s / n as f64
+}
+
+/// The report, as Markdown: the system, the paired settle table and the chain table, each row a lever per
+/// Γ with its cost, its speed-up and the change of ⟨φ_conf⟩, ⟨Tr Σ⟩, Δφ and ⟨z_cm⟩ against the reference.
+pub fn report(p: &LeversParams, m: &Measured) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "System: quasi-2D, L = {}, h = {}, N = {}; layer D = {}, T = {}, margin {}; Γ = {:?}; {} taps per Γ \
+         averaged after {} discarded; seed {}. Cost = CPU seconds per static configuration (cycle + settle), \
+         one core.\n",
+        p.width,
+        p.height,
+        p.n_grains(),
+        p.layer.depth,
+        p.layer.thickness,
+        p.layer.wall_margin,
+        p.gammas,
+        p.taps_per_gamma,
+        p.warmup,
+        p.seed
+    );
+    let _ = writeln!(
+        s,
+        "### Settle levers (paired: every variant settles from the same post-cycle state)\n\n\
+         Δ = variant − reference, mean over taps ± its standard error. `SE_ref` is the standard error of the \
+         reference's stationary mean from the same taps: a lever is within error when |Δ| < SE_ref. `moved` \
+         = taps whose final state differs from the reference's by more than 0.01 d somewhere.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| Γ | variant | settle steps | cost (s) | speed-up | Δ⟨φ⟩ | Δ⟨Tr Σ⟩ | Δ⟨z_cm⟩ | moved | capped |\n|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for (g, taps) in m.paired.iter().enumerate() {
+        let gamma = p.gammas[g];
+        let col =
+            |v: usize, f: &dyn Fn(&Sample) -> f64| -> Vec<f64> { taps.iter().map(|t| f(&t[v])).collect() };
+        let ref_cost = mean(col(0, &|x| x.cpu).into_iter());
+        let (phi_ref, phi_se) = mean_se(&col(0, &|x| x.obs.phi));
+        let (tr_ref, tr_se) = mean_se(&col(0, &|x| x.obs.trace));
+        let (z_ref, z_se) = mean_se(&col(0, &|x| x.obs.zcm));
+        for (v, var) in p.settles.iter().enumerate() {
+            let cost = mean(col(v, &|x| x.cpu).into_iter());
+            let steps = mean(col(v, &|x| x.settle_steps as f64).into_iter());
+            let moved = taps.iter().filter(|t| t[v].max_shift > 0.01).count();
+            let capped = taps.iter().filter(|t| !t[v].reached).count();
+            let diff = |f: &dyn Fn(&Sample) -> f64| {
+                let d: Vec<f64> = taps.iter().map(|t| f(&t[v]) - f(&t[0])).collect();
+                mean_se_indep(&d)
+            };
+            let (dphi, dphi_se) = diff(&|x| x.obs.phi);
+            let (dtr, dtr_se) = diff(&|x| x.obs.trace);
+            let (dz, dz_se) = diff(&|x| x.obs.zcm);
+            if v == 0 {
+                let _ = writeln!(
+                    s,
+                    "| {gamma} | {} | {steps:.0} | {cost:.2} | 1 | ⟨φ⟩ = {phi_ref:.4} (SE_ref {phi_se:.4}) | ⟨Tr Σ⟩ = {tr_ref:.3} (SE_ref {tr_se:.3}) | ⟨z_cm⟩ = {z_ref:.4} (SE_ref {z_se:.4}) | – | {capped} |",
+                    var.name
+                );
+            } else {
+                let _ = writeln!(
+                    s,
+                    "| {gamma} | {} | {steps:.0} | {cost:.2} | {:.2} | {dphi:+.5} ± {dphi_se:.5} | {dtr:+.4} ± {dtr_se:.4} | {dz:+.5} ± {dz_se:.5} | {moved}/{} | {capped} |",
+                    var.name,
+                    ref_cost / cost,
+                    taps.len()
+                );
+            }
+        }
+    }
+    if !m.chains.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n### Chain levers (separate chains from their own prepared pack)\n\n\
+             Stationary means ± standard error (corrected for tap-to-tap correlation); Δ against the reference \
+             chain of the paired run, ± the combined error. Δφ is the standard deviation of φ_conf over taps.\n"
+        );
+        let _ = writeln!(
+            s,
+            "| Γ | variant | settle steps | cost (s) | speed-up | ⟨φ⟩ | Δ⟨φ⟩ | Δφ | ⟨Tr Σ⟩ | Δ⟨Tr Σ⟩ | capped |\n|---|---|---|---|---|---|---|---|---|---|---|"
+        );
+        for (g, &gamma) in p.gammas.iter().enumerate() {
+            let reference: Vec<Sample> = m.paired[g].iter().map(|t| t[0]).collect();
+            let mut rows: Vec<&[Sample]> = vec![&reference];
+            rows.extend(m.chains.iter().map(|c| c[g].as_slice()));
+            let names = std::iter::once("reference").chain(p.chains.iter().map(|c| c.name.as_str()));
+            let stats = |taps: &[Sample], f: &dyn Fn(&Sample) -> f64| {
+                mean_se(&taps.iter().map(f).collect::<Vec<_>>())
+            };
+            let sd = |taps: &[Sample]| {
+                let (m, _) = stats(taps, &|x| x.obs.phi);
+                let n = taps.len() as f64;
+                (taps.iter().map(|x| (x.obs.phi - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+            };
+            let (phi0, phi0_se) = stats(rows[0], &|x| x.obs.phi);
+            let (tr0, tr0_se) = stats(rows[0], &|x| x.obs.trace);
+            let cost0 = mean(rows[0].iter().map(|x| x.cpu));
+            for (taps, name) in rows.iter().zip(names) {
+                let (phi, phi_se) = stats(taps, &|x| x.obs.phi);
+                let (tr, tr_se) = stats(taps, &|x| x.obs.trace);
+                let cost = mean(taps.iter().map(|x| x.cpu));
+                let steps = mean(taps.iter().map(|x| x.settle_steps as f64));
+                let capped = taps.iter().filter(|x| !x.reached).count();
+                let _ = writeln!(
+                    s,
+                    "| {gamma} | {name} | {steps:.0} | {cost:.2} | {:.2} | {phi:.4} ± {phi_se:.4} | {:+.4} ± {:.4} | {:.4} | {tr:.3} ± {tr_se:.3} | {:+.3} ± {:.3} | {capped} |",
+                    cost0 / cost,
+                    phi - phi0,
+                    phi_se.hypot(phi0_se),
+                    sd(taps),
+                    tr - tr0,
+                    tr_se.hypot(tr0_se),
+                );
+            }
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mean_and_standard_errors() {
+        let (m, se) = mean_se_indep(&[1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(m, 2.5);
+        // s² = 5/3, SE = sqrt(5/12).
+        assert!((se - (5.0f64 / 12.0).sqrt()).abs() < 1e-15);
+        // An alternating sequence has ρ < 0, clamped to 0: the plain error.
+        let x = [1.0, -1.0, 1.0, -1.0, 1.0, -1.0];
+        assert_eq!(mean_se(&x).1, mean_se_indep(&x).1);
+        // A slowly drifting sequence is correlated: its error is inflated.
+        let y: Vec<f64> = (0..20).map(|k| (k as f64 * 0.2).sin()).collect();
+        assert!(mean_se(&y).1 > 1.5 * mean_se_indep(&y).1);
+    }
+}
