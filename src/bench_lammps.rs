@@ -97,8 +97,10 @@ pub struct CodeResult {
     pub code: String,
     /// Taps (static configurations) timed.
     pub taps: usize,
-    /// Steps of all taps (cycle + settle).
+    /// Steps of all taps (cycle + settle), simulated time / δt.
     pub steps: u64,
+    /// Of those, steps jumped over in contact-free flight (not integrated one by one).
+    pub jumped: u64,
     /// CPU seconds of all taps.
     pub cpu: f64,
     /// Grains.
@@ -106,9 +108,9 @@ pub struct CodeResult {
 }
 
 impl CodeResult {
-    /// Particle-steps per CPU second.
+    /// Particle-steps per CPU second, counting integrated steps only.
     pub fn rate(&self) -> f64 {
-        self.n as f64 * self.steps as f64 / self.cpu
+        self.n as f64 * (self.steps - self.jumped) as f64 / self.cpu
     }
     /// Mean steps per tap.
     pub fn steps_per_tap(&self) -> f64 {
@@ -187,6 +189,7 @@ pub fn tapas_taps(
         code: label.into(),
         taps: gammas.len() * ntap as usize,
         steps: e.step_index() - start,
+        jumped: e.jumped_steps(),
         cpu,
         n: e.len(),
     })
@@ -270,6 +273,7 @@ pub fn lammps_taps(lmp: &Path, engine: &Engine, gammas: &[f64], ntap: u32, dir: 
         code: "LAMMPS".into(),
         taps,
         steps: steps.iter().sum(),
+        jumped: 0,
         cpu,
         n: engine.len(),
     })
@@ -280,7 +284,7 @@ pub fn table(rows: &[(BenchSystem, Vec<CodeResult>)]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| system | code | taps | steps per tap | particle-steps per CPU s | CPU s per static config | speed vs LAMMPS (p-steps/s) | cost vs LAMMPS (s/config) |\n|---|---|---|---|---|---|---|---|"
+        "| system | code | taps | steps per tap | of them jumped | particle-steps per CPU s | CPU s per static config | speed vs LAMMPS (p-steps/s) | cost vs LAMMPS (s/config) |\n|---|---|---|---|---|---|---|---|---|"
     );
     for (sys, codes) in rows {
         let base = codes.iter().find(|c| c.code == "LAMMPS");
@@ -294,12 +298,13 @@ pub fn table(rows: &[(BenchSystem, Vec<CodeResult>)]) -> String {
             };
             let _ = writeln!(
                 s,
-                "| N = {}, L = {} | {} | {} | {:.3e} | {:.3e} | {:.2} | {r1} | {r2} |",
+                "| N = {}, L = {} | {} | {} | {:.3e} | {:.1} % | {:.3e} | {:.2} | {r1} | {r2} |",
                 sys.n,
                 sys.width,
                 c.code,
                 c.taps,
                 c.steps_per_tap(),
+                100.0 * c.jumped as f64 / c.steps as f64,
                 c.rate(),
                 c.cpu_per_config()
             );
@@ -311,4 +316,67 @@ pub fn table(rows: &[(BenchSystem, Vec<CodeResult>)]) -> String {
 /// Where LAMMPS works for `sys`.
 pub fn work_dir(root: &Path, sys: BenchSystem) -> PathBuf {
     root.join(format!("N{}_L{}", sys.n, sys.width))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    #[test]
+    fn data_file_has_every_grain_with_unit_mass_and_the_cell_as_box() {
+        let p = Params {
+            width: 4.3,
+            ..Params::default()
+        };
+        let pos = [
+            Vector3::new(1.0, 0.55, 0.5),
+            Vector3::new(2.2, 0.55, 0.5),
+            Vector3::new(1.6, 0.55, 1.4),
+        ];
+        let e = Engine::new(p, &pos, 1).unwrap();
+        let text = lammps_data(&e);
+        assert!(text.contains("\n3 atoms\n"));
+        assert!(text.contains("0.0 4.3 xlo xhi") && text.contains("0.0 1.1 ylo yhi"));
+        let atoms: Vec<Vec<f64>> = text
+            .split("Atoms # sphere\n\n")
+            .nth(1)
+            .unwrap()
+            .lines()
+            .map(|l| l.split_whitespace().map(|w| w.parse().unwrap()).collect())
+            .collect();
+        assert_eq!(atoms.len(), 3);
+        for (k, a) in atoms.iter().enumerate() {
+            // id, type, diameter 1, density with (π/6) d³ ρ = 1, then the exact centre.
+            assert_eq!(a[0] as usize, k + 1);
+            assert_eq!(a[2], 1.0);
+            assert!((std::f64::consts::PI / 6.0 * a[3] - 1.0).abs() < 1e-15);
+            assert_eq!([a[4], a[5], a[6]], [pos[k].x, pos[k].y, pos[k].z]);
+        }
+    }
+
+    #[test]
+    fn ratios_are_against_the_lammps_line() {
+        let sys = BenchSystem { n: 100, width: 10.3 };
+        let l = CodeResult {
+            code: "LAMMPS".into(),
+            taps: 2,
+            steps: 1_000_000,
+            jumped: 0,
+            cpu: 10.0,
+            n: 100,
+        };
+        let t = CodeResult {
+            code: "tapas".into(),
+            steps: 800_000,
+            jumped: 300_000,
+            cpu: 2.5,
+            ..l.clone()
+        };
+        // LAMMPS 1e7 p-steps/s; tapas integrates 5e5 steps × 100 grains in 2.5 s = 2e7: 2×; cost 1.25 vs 5 s.
+        assert_eq!(t.rate(), 2e7);
+        let table = table(&[(sys, vec![l, t])]);
+        assert!(table.contains("| 2.00× | 1/4.00 |"), "{table}");
+        assert!(table.contains("37.5 %"), "{table}");
+    }
 }
