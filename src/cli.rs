@@ -672,8 +672,14 @@ fn run_campaign_cmd(a: &CampaignArgs) -> anyhow::Result<()> {
     let cfg = CampaignConfig::from_toml(&read_text(&a.config)?, &a.config.display().to_string())?;
     let mut jobs = cfg.jobs(&a.out);
     if a.list {
+        use std::io::Write as _;
+        let mut out = std::io::stdout().lock();
         for j in &jobs {
-            println!("{}", j.dir.strip_prefix(&a.out).unwrap_or(&j.dir).display());
+            let rel = j.dir.strip_prefix(&a.out).unwrap_or(&j.dir);
+            // A closed pipe (`| head`) ends the listing quietly.
+            if writeln!(out, "{}", rel.display()).is_err() {
+                break;
+            }
         }
         return Ok(());
     }
