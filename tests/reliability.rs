@@ -394,15 +394,20 @@ fn resident_memory_stays_flat_over_a_thousand_taps() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    // (taps stored, RSS kB) every 100 ms while the taps run (the final merge is not the steady state).
+    // (taps stored, RSS kB) every 100 ms while the taps run. The final merge is not the steady state: it
+    // starts once all parts exist and then deletes them, so the part count falls again; sampling stops at
+    // the first count past 990.
     let mut samples: Vec<(usize, u64)> = Vec::new();
+    let mut taps_done = false;
     loop {
         if child.try_wait().unwrap().is_some() {
             break;
         }
         let taps = stored_taps(&run);
+        taps_done |= taps > 990;
         if let Some(kb) = rss_kb(child.id())
-            && (1..=990).contains(&taps)
+            && taps >= 1
+            && !taps_done
         {
             samples.push((taps, kb));
         }
