@@ -303,6 +303,9 @@ pub struct LeversArgs {
     /// Only the paired settle levers (no separate chains for dt, skin and the model).
     #[arg(long)]
     pub no_chains: bool,
+    /// Only the levers whose names contain one of these strings (the reference always runs), e.g. `dt`.
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<String>,
     /// Tasks at a time (each single-threaded, timed in CPU seconds).
     #[arg(long, default_value_t = 2)]
     pub jobs: usize,
@@ -825,6 +828,7 @@ fn run_levers(a: &LeversArgs) -> anyhow::Result<()> {
         ..Default::default()
     };
     layer.validate()?;
+    let keep = |name: &str| a.only.is_empty() || a.only.iter().any(|o| name.contains(o.as_str()));
     let p = LeversParams {
         width: a.width,
         height: a.height,
@@ -833,8 +837,17 @@ fn run_levers(a: &LeversArgs) -> anyhow::Result<()> {
         warmup: a.warmup,
         seed: a.seed,
         layer,
-        settles: default_settles(),
-        chains: if a.no_chains { Vec::new() } else { default_chains() },
+        settles: default_settles()
+            .into_iter()
+            .enumerate()
+            .filter(|(k, v)| *k == 0 || keep(&v.name))
+            .map(|(_, v)| v)
+            .collect(),
+        chains: if a.no_chains {
+            Vec::new()
+        } else {
+            default_chains().into_iter().filter(|v| keep(&v.name)).collect()
+        },
         max_settle_steps: crate::run::config::TapConfig::default().max_settle_steps,
     };
     let t0 = Instant::now();
