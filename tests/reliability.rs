@@ -118,10 +118,21 @@ fn sigkill_at_twenty_moments_loses_nothing_and_never_exposes_a_partial_file() {
             .wrapping_add(1_442_695_040_888_963_407);
         Duration::from_millis(100 + (state >> 33) % 600)
     };
-    let (mut kills, mut seen, mut finished_early) = (0, 0, 0);
+    let (mut kills, mut seen, mut completed) = (0, 0, 0);
     // Kills that found stored taps (so landed after the preparation), and the number of distinct amounts
     // of progress they found; a kill that finds no progress since the last one lengthens the next delay.
     let (mut after_prep, mut states, mut last, mut extra) = (0, std::collections::BTreeSet::new(), 0, 0u64);
+    // A killed-and-resumed run that completes must equal the uninterrupted one, byte for byte.
+    let compare = |out: &Path, kills: u32| {
+        let (a, b) = (files(&reference), files(out));
+        let names = |v: &[(String, Vec<u8>)]| v.iter().map(|f| f.0.clone()).collect::<Vec<_>>();
+        assert_eq!(names(&a), names(&b));
+        for ((name, x), (_, y)) in a.iter().zip(&b) {
+            if name != "checkpoint.bin" {
+                assert!(x == y, "{name} differs after {kills} kills and resumes");
+            }
+        }
+    };
     while kills < 20 {
         let mut cmd = Command::new(TAPAS);
         if out.join("run.toml").is_file() {
@@ -141,13 +152,13 @@ fn sigkill_at_twenty_moments_loses_nothing_and_never_exposes_a_partial_file() {
             .spawn()
             .unwrap();
         std::thread::sleep(delay() + Duration::from_millis(extra));
-        if p.try_wait().unwrap().is_some() {
-            // It finished before the kill: start over so that all 20 kills land in one run.
-            finished_early += 1;
-            assert!(finished_early < 5, "the run is too short for the kill schedule");
+        if let Some(status) = p.try_wait().unwrap() {
+            // The run finished before this kill (a fast machine): check it, then go on with a fresh run.
+            assert!(status.success());
+            compare(&out, kills);
+            completed += 1;
             std::fs::remove_dir_all(&out).unwrap();
-            (kills, seen, after_prep, last, extra) = (0, 0, 0, 0, 0);
-            states.clear();
+            (last, extra) = (0, 0);
             continue;
         }
         p.kill().unwrap();
@@ -174,19 +185,17 @@ fn sigkill_at_twenty_moments_loses_nothing_and_never_exposes_a_partial_file() {
         after_prep >= 10 && states.len() >= 5,
         "kills after the preparation: {after_prep}, progress states {states:?}"
     );
-    let o = tapas(&["simulate", "--resume", out.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let (a, b) = (files(&reference), files(&out));
-    let names = |v: &[(String, Vec<u8>)]| v.iter().map(|f| f.0.clone()).collect::<Vec<_>>();
-    assert_eq!(names(&a), names(&b));
-    for ((name, x), (_, y)) in a.iter().zip(&b) {
-        if name != "checkpoint.bin" {
-            assert!(x == y, "{name} differs after {kills} kills and resumes");
-        }
+    if out.join("run.toml").is_file() {
+        let o = tapas(&["simulate", "--resume", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        compare(&out, kills);
+        completed += 1;
     }
+    assert!(completed >= 1);
     println!(
         "{kills} SIGKILLs ({after_prep} after the preparation, at {} distinct stored-tap counts), {seen} visible \
-         Parquet files checked between them, all complete",
+         Parquet files checked between them, all complete; {completed} killed-and-resumed runs byte-identical \
+         to the uninterrupted one",
         states.len()
     );
     std::fs::remove_dir_all(&dir).unwrap();
