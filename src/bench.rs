@@ -4,7 +4,7 @@
 use std::time::Instant;
 
 use crate::error::Result;
-use crate::sim::pack::{DEFAULT_AREA_FRACTION, StaticCriterion, random_column, settle};
+use crate::sim::pack::{StaticCriterion, settled_pack};
 use crate::sim::{Engine, Model, Params};
 
 /// One system to benchmark.
@@ -70,10 +70,7 @@ pub fn settled_engine(sys: &System, seed: u64, settle_cap: u64) -> Result<Engine
         width: sys.width,
         ..Params::default()
     };
-    let pos = random_column(&params, sys.n, seed, DEFAULT_AREA_FRACTION)?;
-    let mut e = Engine::new(params, &pos, 1)?;
-    settle(&mut e, &StaticCriterion::default(), settle_cap, |_| {})?;
-    Ok(e)
+    settled_pack(&params, sys.n, seed, &StaticCriterion::default(), settle_cap)
 }
 
 /// Times `steps` steps of `engine` in its current phase.

@@ -16,8 +16,8 @@ use std::process::Command;
 use crate::cputime;
 use crate::error::{Error, Result};
 use crate::run::config::TapConfig;
-use crate::run::simulate::run_cycle;
-use crate::sim::pack::{DEFAULT_AREA_FRACTION, StaticCriterion, random_column, settle};
+use crate::run::simulate::tap as run_tap;
+use crate::sim::pack::{StaticCriterion, settled_pack};
 use crate::sim::{Engine, Params};
 
 /// The LAMMPS input; `-var` sets data, L, W, kn, kt, gn, gt, mu, dt, skin, omega, ncyc, thr, chk, grace,
@@ -128,11 +128,8 @@ pub fn prepared(sys: BenchSystem, seed: u64) -> Result<Engine> {
         width: sys.width,
         ..Params::default()
     };
-    let pos = random_column(&params, sys.n, seed, DEFAULT_AREA_FRACTION)?;
-    let mut e = Engine::new(params, &pos, 1)?;
-    settle(&mut e, &StaticCriterion::default(), 3_000_000, |_| {})?;
-    e.stop_drive();
-    Ok(e)
+    let c = StaticCriterion::default();
+    settled_pack(&params, sys.n, seed, &c, TapConfig::default().max_settle_steps)
 }
 
 /// The pack as a LAMMPS data file (atom style sphere: id type diameter density x y z), with a box tall
@@ -177,9 +174,13 @@ pub fn tapas_taps(
     let (res, cpu) = cputime::timed(|| -> Result<()> {
         for &g in gammas {
             for _ in 0..ntap {
-                run_cycle(&mut e, tap.amplitude(g), tap.omega())?;
-                settle(&mut e, criterion, tap.max_settle_steps, |_| {})?;
-                e.stop_drive();
+                run_tap(
+                    &mut e,
+                    tap.amplitude(g),
+                    tap.omega(),
+                    criterion,
+                    tap.max_settle_steps,
+                )?;
             }
         }
         Ok(())

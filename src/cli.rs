@@ -745,6 +745,15 @@ fn run_bench(a: &BenchArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Prints a report and, with `--out`, writes it there too (atomically).
+fn print_and_save(text: &str, out: Option<&std::path::Path>) -> anyhow::Result<()> {
+    print!("{text}");
+    if let Some(out) = out {
+        crate::run::atomic_write(out, text.as_bytes())?;
+    }
+    Ok(())
+}
+
 fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
     use crate::bench_lammps::{BenchSystem, lammps_taps, prepared, table, tapas_taps, work_dir};
     use crate::sim::pack::StaticCriterion;
@@ -813,11 +822,7 @@ fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
         a.seed,
         a.jobs
     );
-    print!("{text}");
-    if let Some(out) = &a.out {
-        crate::run::atomic_write(out, text.as_bytes())?;
-    }
-    Ok(())
+    print_and_save(&text, a.out.as_deref())
 }
 
 fn run_levers(a: &LeversArgs) -> anyhow::Result<()> {
@@ -861,11 +866,7 @@ fn run_levers(a: &LeversArgs) -> anyhow::Result<()> {
         t0.elapsed().as_secs_f64(),
         a.jobs
     );
-    print!("{text}");
-    if let Some(out) = &a.out {
-        crate::run::atomic_write(out, text.as_bytes())?;
-    }
-    Ok(())
+    print_and_save(&text, a.out.as_deref())
 }
 
 fn run_bench_chain(a: &BenchChainArgs) -> anyhow::Result<()> {

@@ -20,8 +20,8 @@ use crate::analysis::voronoi::{CellArea, cell_areas, phi_local};
 use crate::cputime;
 use crate::error::{Error, Result};
 use crate::run::config::TapConfig;
-use crate::run::simulate::run_cycle;
-use crate::sim::pack::{DEFAULT_AREA_FRACTION, StaticCriterion, random_column, settle};
+use crate::run::simulate::{run_cycle, tap as run_tap};
+use crate::sim::pack::{StaticCriterion, settle, settled_pack};
 use crate::sim::{Engine, Model, Params};
 
 /// The layer observables of one static configuration (paper Sec. III C), computed in process with the
@@ -50,19 +50,7 @@ pub fn observe(engine: &Engine, layer: &LayerParams) -> Result<Obs> {
     let points: Vec<[f64; 2]> = xs.iter().zip(&zs).map(|(&x, &z)| [x, z]).collect();
     let areas = cell_areas(&ids, &points)?;
     let positions: Vec<[f64; 3]> = kin.iter().map(|k| [k.x.x, k.x.y, k.x.z]).collect();
-    let contacts: Vec<Contact> = engine
-        .contacts()
-        .iter()
-        .map(|c| {
-            let f = c.normal + c.tangential;
-            Contact {
-                i: c.i,
-                j: c.j,
-                point: [c.point.x, c.point.y, c.point.z],
-                force_on_i: [f.x, f.y, f.z],
-            }
-        })
-        .collect();
+    let contacts: Vec<Contact> = engine.contacts().iter().map(Contact::from).collect();
     let sigma = force_moments(&contacts, &positions)?;
     let (mut phi, mut trace, mut n_a) = (0.0, 0.0, 0usize);
     for (i, _) in members.iter().enumerate().filter(|(_, m)| **m) {
@@ -261,12 +249,8 @@ pub struct Measured {
     pub chains: Vec<Vec<Vec<Sample>>>,
 }
 
-fn settled_pack(p: &LeversParams, params: &Params, c: &StaticCriterion) -> Result<Engine> {
-    let pos = random_column(params, p.n_grains(), p.seed, DEFAULT_AREA_FRACTION)?;
-    let mut e = Engine::new(params.clone(), &pos, 1)?;
-    settle(&mut e, c, p.max_settle_steps, |_| {})?;
-    e.stop_drive();
-    Ok(e)
+fn prepared(p: &LeversParams, params: &Params, c: &StaticCriterion) -> Result<Engine> {
+    settled_pack(params, p.n_grains(), p.seed, c, p.max_settle_steps)
 }
 
 fn max_shift(a: &Engine, b: &Engine) -> f64 {
@@ -285,7 +269,7 @@ fn paired(p: &LeversParams, log: &(impl Fn(&str) + Sync)) -> Result<Vec<Vec<Vec<
     };
     let tap = TapConfig::default();
     let reference = p.settles[0].criterion;
-    let mut engine = settled_pack(p, &params, &reference)?;
+    let mut engine = prepared(p, &params, &reference)?;
     let mut out = Vec::new();
     for &gamma in &p.gammas {
         let mut taps = Vec::new();
@@ -346,18 +330,17 @@ fn chain(p: &LeversParams, v: &ChainVariant, log: &(impl Fn(&str) + Sync)) -> Re
     };
     params.validate()?;
     let tap = TapConfig::default();
-    let mut engine = settled_pack(p, &params, &v.criterion)?;
+    let mut engine = prepared(p, &params, &v.criterion)?;
     let mut out = Vec::new();
     for &gamma in &p.gammas {
         let mut taps = Vec::new();
         for t in 0..p.warmup + p.taps_per_gamma {
-            let (res, cpu) = cputime::timed(|| -> Result<(u64, bool)> {
-                run_cycle(&mut engine, tap.amplitude(gamma), tap.omega())?;
-                let o = settle(&mut engine, &v.criterion, p.max_settle_steps, |_| {})?;
-                engine.stop_drive();
-                Ok((o.steps, o.reached))
+            let (res, cpu) = cputime::timed(|| {
+                let (a, w) = (tap.amplitude(gamma), tap.omega());
+                run_tap(&mut engine, a, w, &v.criterion, p.max_settle_steps)
             });
-            let (steps, reached) = res?;
+            let (_, o, _) = res?;
+            let (steps, reached) = (o.steps, o.reached);
             if t >= p.warmup {
                 taps.push(Sample {
                     obs: observe(&engine, &p.layer)?,

@@ -16,18 +16,7 @@ fn column() -> Engine {
 }
 
 fn contacts_of(e: &Engine) -> Vec<Contact> {
-    e.contacts()
-        .iter()
-        .map(|c| {
-            let f = c.normal + c.tangential;
-            Contact {
-                i: c.i,
-                j: c.j,
-                point: [c.point.x, c.point.y, c.point.z],
-                force_on_i: [f.x, f.y, f.z],
-            }
-        })
-        .collect()
+    e.contacts().iter().map(Contact::from).collect()
 }
 
 #[test]

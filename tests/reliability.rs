@@ -27,16 +27,24 @@ fn tapas(args: &[&str]) -> Output {
     Command::new(TAPAS).args(args).output().unwrap()
 }
 
+/// `tapas simulate --config CFG --out OUT`, not started.
+fn simulate_cmd(cfg: &Path, out: &Path) -> Command {
+    let mut c = Command::new(TAPAS);
+    c.args(["simulate", "--config"]).arg(cfg).arg("--out").arg(out);
+    c
+}
+
 fn simulate(cfg: &Path, out: &Path, extra: &[&str]) -> Output {
-    let mut args = vec![
-        "simulate",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ];
-    args.extend_from_slice(extra);
-    tapas(&args)
+    simulate_cmd(cfg, out).args(extra).output().unwrap()
+}
+
+/// `tapas campaign --config CFG --out TREE --jobs JOBS`, not started.
+fn campaign_cmd(cfg: &str, tree: &Path, jobs: &str) -> Command {
+    let mut c = Command::new(TAPAS);
+    c.args(["campaign", "--config", cfg, "--out"])
+        .arg(tree)
+        .args(["--jobs", jobs]);
+    c
 }
 
 fn write_cfg(dir: &Path) -> PathBuf {
@@ -134,18 +142,13 @@ fn sigkill_at_twenty_moments_loses_nothing_and_never_exposes_a_partial_file() {
         }
     };
     while kills < 20 {
-        let mut cmd = Command::new(TAPAS);
-        if out.join("run.toml").is_file() {
-            cmd.args(["simulate", "--resume", out.to_str().unwrap()]);
+        let mut cmd = if out.join("run.toml").is_file() {
+            let mut c = Command::new(TAPAS);
+            c.args(["simulate", "--resume"]).arg(&out);
+            c
         } else {
-            cmd.args([
-                "simulate",
-                "--config",
-                cfg.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-            ]);
-        }
+            simulate_cmd(&cfg, &out)
+        };
         let mut p = cmd
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::null())
@@ -207,15 +210,7 @@ fn killed_campaign_finishes_only_its_missing_runs_and_files_do_not_depend_on_job
     let cfg = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/external/campaign.toml");
     let (one, two, killed) = (dir.join("one"), dir.join("two"), dir.join("killed"));
     for (tree, jobs) in [(&one, "1"), (&two, "2")] {
-        let o = tapas(&[
-            "campaign",
-            "--config",
-            cfg,
-            "--out",
-            tree.to_str().unwrap(),
-            "--jobs",
-            jobs,
-        ]);
+        let o = campaign_cmd(cfg, tree, jobs).output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
     let (a, b) = (files(&one), files(&two));
@@ -225,16 +220,7 @@ fn killed_campaign_finishes_only_its_missing_runs_and_files_do_not_depend_on_job
         assert!(x == y, "{name}: 1 and 2 workers differ");
     }
     // Kill the campaign once some runs are complete.
-    let mut p = Command::new(TAPAS)
-        .args([
-            "campaign",
-            "--config",
-            cfg,
-            "--out",
-            killed.to_str().unwrap(),
-            "--jobs",
-            "1",
-        ])
+    let mut p = campaign_cmd(cfg, &killed, "1")
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
@@ -255,15 +241,7 @@ fn killed_campaign_finishes_only_its_missing_runs_and_files_do_not_depend_on_job
     .iter()
     .filter(|r| killed.join(r).join("taps.parquet").is_file())
     .count();
-    let o = tapas(&[
-        "campaign",
-        "--config",
-        cfg,
-        "--out",
-        killed.to_str().unwrap(),
-        "--jobs",
-        "2",
-    ]);
+    let o = campaign_cmd(cfg, &killed, "2").output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert_eq!(err.matches("skipped (complete)").count(), complete, "{err}");
@@ -391,14 +369,7 @@ fn resident_memory_stays_flat_over_a_thousand_taps() {
          frequency_hz = 330.0\n",
     );
     let run = dir.join("run");
-    let mut child = Command::new(TAPAS)
-        .args([
-            "simulate",
-            "--config",
-            cfg.to_str().unwrap(),
-            "--out",
-            run.to_str().unwrap(),
-        ])
+    let mut child = simulate_cmd(&cfg, &run)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()

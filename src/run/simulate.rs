@@ -20,7 +20,7 @@ use crate::run::checkpoint::{self, Checkpoint, Position};
 use crate::run::config::RunConfig;
 use crate::run::{atomic_write, tmp_path};
 use crate::sim::Engine;
-use crate::sim::pack::{SettleOutcome, random_column, settle};
+use crate::sim::pack::{SettleOutcome, StaticCriterion, random_column, settle};
 
 /// Name of the resolved configuration in a run directory.
 pub const RUN_TOML: &str = "run.toml";
@@ -265,13 +265,8 @@ pub fn simulate(
 fn run_tap(engine: &mut Engine, cfg: &RunConfig, gamma: f64, pos: Position) -> Result<TapRow> {
     let omega = cfg.tap.omega();
     let amplitude = cfg.tap.amplitude(gamma);
-    let start = engine.step_index();
-    let mut zcm_max = run_cycle(engine, amplitude, omega)?;
-    let cycle_steps = engine.step_index() - start;
-    let out = settle(engine, &cfg.static_criterion, cfg.tap.max_settle_steps, |e| {
-        zcm_max = zcm_max.max(e.center_of_mass_z());
-    })?;
-    engine.stop_drive();
+    let c = &cfg.static_criterion;
+    let (cycle_steps, out, zcm_max) = tap(engine, amplitude, omega, c, cfg.tap.max_settle_steps)?;
     let ids = [pos.taps_done, pos.gamma_index, pos.tap_in_gamma];
     Ok(tap_row(
         engine,
@@ -281,6 +276,26 @@ fn run_tap(engine: &mut Engine, cfg: &RunConfig, gamma: f64, pos: Position) -> R
         &out,
         zcm_max,
     ))
+}
+
+/// One tap (paper Sec. II): a cycle of amplitude `amplitude`, then a settle to `criterion` (at most `cap`
+/// steps), the cell left at rest. Returns the cycle's steps, how the settle ended and the largest
+/// centre-of-mass height seen (the flight, Eq. 1).
+pub fn tap(
+    engine: &mut Engine,
+    amplitude: f64,
+    omega: f64,
+    criterion: &StaticCriterion,
+    cap: u64,
+) -> Result<(u64, SettleOutcome, f64)> {
+    let start = engine.step_index();
+    let mut zcm_max = run_cycle(engine, amplitude, omega)?;
+    let cycle_steps = engine.step_index() - start;
+    let out = settle(engine, criterion, cap, |e| {
+        zcm_max = zcm_max.max(e.center_of_mass_z());
+    })?;
+    engine.stop_drive();
+    Ok((cycle_steps, out, zcm_max))
 }
 
 /// One cycle of the cell, A sin ωt (paper Sec. II); returns the largest centre-of-mass height seen (sampled

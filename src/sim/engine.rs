@@ -601,13 +601,12 @@ impl Engine {
     /// drag or external force acts; otherwise the steps until just before the first pair or wall contact
     /// (0.999 of its time, less one step).
     fn flight_steps(&self) -> u64 {
-        let open_pair = self.nlist.pairs.iter().any(|p| p.overlap > 0.0);
-        let open_wall = self.walls.iter().any(|w| w.overlap.iter().any(|&o| o > 0.0));
-        if open_pair
-            || open_wall
-            || self.damping > 0.0
+        // Cheap tests first: in a settled pack the scans below stop at the first open contact anyway.
+        if self.damping > 0.0
             || !self.external.is_empty()
             || !self.drive.finished(self.step)
+            || self.nlist.pairs.iter().any(|p| p.overlap > 0.0)
+            || self.walls.iter().any(|w| w.overlap.iter().any(|&o| o > 0.0))
         {
             return 0;
         }

@@ -283,3 +283,19 @@ pub fn settle(
         rotation_settled,
     })
 }
+
+/// A prepared pack (DESIGN §1, protocol): N grains poured at random into a dilute column (`seed`), then
+/// settled with `criterion` (at most `cap` steps), cell at rest; one force-loop thread.
+pub fn settled_pack(
+    params: &Params,
+    n: usize,
+    seed: u64,
+    criterion: &StaticCriterion,
+    cap: u64,
+) -> Result<Engine> {
+    let pos = random_column(params, n, seed, DEFAULT_AREA_FRACTION)?;
+    let mut e = Engine::new(params.clone(), &pos, 1)?;
+    settle(&mut e, criterion, cap, |_| {})?;
+    e.stop_drive();
+    Ok(e)
+}
