@@ -291,9 +291,9 @@ pub struct LeversArgs {
     /// Taps per Γ discarded first.
     #[arg(long, default_value_t = 5)]
     pub warmup: u32,
-    /// Seed of the initial placement.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    /// Seeds of the initial placement: each is a whole independent repetition, pooled in the report.
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    pub seeds: Vec<u64>,
     /// Layer depth D below the surface.
     #[arg(long, default_value_t = 10.0)]
     pub depth: f64,
@@ -840,7 +840,7 @@ fn run_levers(a: &LeversArgs) -> anyhow::Result<()> {
         gammas: a.gammas.clone(),
         taps_per_gamma: a.taps,
         warmup: a.warmup,
-        seed: a.seed,
+        seeds: a.seeds.clone(),
         layer,
         settles: default_settles()
             .into_iter()

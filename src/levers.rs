@@ -112,8 +112,9 @@ pub struct LeversParams {
     pub taps_per_gamma: u32,
     /// Taps per Γ discarded first (the ramp's memory of the previous Γ).
     pub warmup: u32,
-    /// Seed of the initial placement.
-    pub seed: u64,
+    /// Seeds of the initial placement: each seed is an independent repetition of the whole experiment, and
+    /// the report pools them (more seeds resolve smaller changes of the chain levers).
+    pub seeds: Vec<u64>,
     /// Layer of the observables.
     pub layer: LayerParams,
     /// Settle variants; the first is the reference.
@@ -240,17 +241,27 @@ pub struct Sample {
     pub max_shift: f64,
 }
 
-/// Everything measured: `paired[g][t][v]` for Γ index g, averaged tap t, settle variant v; `chains[c][g][t]`.
+/// Everything measured from one seed: `paired[g][t][v]` for Γ index g, averaged tap t, settle variant v;
+/// `chains[c][g][t]`.
 #[derive(Debug, Clone)]
-pub struct Measured {
+pub struct SeedRun {
+    /// The seed of the initial placement.
+    pub seed: u64,
     /// Paired settles.
     pub paired: Vec<Vec<Vec<Sample>>>,
     /// Chain variants.
     pub chains: Vec<Vec<Vec<Sample>>>,
 }
 
-fn prepared(p: &LeversParams, params: &Params, c: &StaticCriterion) -> Result<Engine> {
-    settled_pack(params, p.n_grains(), p.seed, c, p.max_settle_steps)
+/// Everything measured, one entry per seed in the order of `LeversParams::seeds`.
+#[derive(Debug, Clone)]
+pub struct Measured {
+    /// Per seed.
+    pub runs: Vec<SeedRun>,
+}
+
+fn prepared(p: &LeversParams, params: &Params, c: &StaticCriterion, seed: u64) -> Result<Engine> {
+    settled_pack(params, p.n_grains(), seed, c, p.max_settle_steps)
 }
 
 fn max_shift(a: &Engine, b: &Engine) -> f64 {
@@ -262,14 +273,14 @@ fn max_shift(a: &Engine, b: &Engine) -> f64 {
 }
 
 /// The paired run: one reference chain; after each cycle every settle variant from the same state.
-fn paired(p: &LeversParams, log: &(impl Fn(&str) + Sync)) -> Result<Vec<Vec<Vec<Sample>>>> {
+fn paired(p: &LeversParams, seed: u64, log: &(impl Fn(&str) + Sync)) -> Result<Vec<Vec<Vec<Sample>>>> {
     let params = Params {
         width: p.width,
         ..Params::default()
     };
     let tap = TapConfig::default();
     let reference = p.settles[0].criterion;
-    let mut engine = prepared(p, &params, &reference)?;
+    let mut engine = prepared(p, &params, &reference, seed)?;
     let mut out = Vec::new();
     for &gamma in &p.gammas {
         let mut taps = Vec::new();
@@ -312,7 +323,7 @@ fn paired(p: &LeversParams, log: &(impl Fn(&str) + Sync)) -> Result<Vec<Vec<Vec<
                 Error::Geometry("no settle variants: the first one is the reference".into())
             })?;
             log(&format!(
-                "paired: Γ = {gamma}, tap {}/{}",
+                "seed {seed} paired: Γ = {gamma}, tap {}/{}",
                 t + 1,
                 p.warmup + p.taps_per_gamma
             ));
@@ -323,14 +334,19 @@ fn paired(p: &LeversParams, log: &(impl Fn(&str) + Sync)) -> Result<Vec<Vec<Vec<
 }
 
 /// One chain variant: its own prepared pack and ramp, observables after every averaged tap.
-fn chain(p: &LeversParams, v: &ChainVariant, log: &(impl Fn(&str) + Sync)) -> Result<Vec<Vec<Sample>>> {
+fn chain(
+    p: &LeversParams,
+    v: &ChainVariant,
+    seed: u64,
+    log: &(impl Fn(&str) + Sync),
+) -> Result<Vec<Vec<Sample>>> {
     let params = Params {
         width: p.width,
         ..v.params.clone()
     };
     params.validate()?;
     let tap = TapConfig::default();
-    let mut engine = prepared(p, &params, &v.criterion)?;
+    let mut engine = prepared(p, &params, &v.criterion, seed)?;
     let mut out = Vec::new();
     for &gamma in &p.gammas {
         let mut taps = Vec::new();
@@ -351,7 +367,7 @@ fn chain(p: &LeversParams, v: &ChainVariant, log: &(impl Fn(&str) + Sync)) -> Re
                 });
             }
         }
-        log(&format!("chain {}: Γ = {gamma} done", v.name));
+        log(&format!("seed {seed} chain {}: Γ = {gamma} done", v.name));
         out.push(taps);
     }
     Ok(out)
@@ -360,16 +376,17 @@ fn chain(p: &LeversParams, v: &ChainVariant, log: &(impl Fn(&str) + Sync)) -> Re
 /// Runs the paired experiment and the chains, `jobs` at a time (each task single-threaded, so its CPU
 /// seconds are its own).
 pub fn measure(p: &LeversParams, jobs: usize, log: impl Fn(&str) + Sync) -> Result<Measured> {
-    if p.settles.is_empty() || p.gammas.is_empty() || p.taps_per_gamma < 2 {
+    if p.settles.is_empty() || p.gammas.is_empty() || p.taps_per_gamma < 2 || p.seeds.is_empty() {
         return Err(Error::Parameter {
             name: "levers".into(),
             value: format!(
-                "{} settle variants, {} Γ values, {} taps per Γ",
+                "{} settle variants, {} Γ values, {} taps per Γ, {} seeds",
                 p.settles.len(),
                 p.gammas.len(),
-                p.taps_per_gamma
+                p.taps_per_gamma,
+                p.seeds.len()
             ),
-            allowed: "at least one variant (the reference), one Γ and 2 taps per Γ".into(),
+            allowed: "at least one variant (the reference), one Γ, 2 taps per Γ and one seed".into(),
         });
     }
     let pool = rayon::ThreadPoolBuilder::new()
@@ -380,21 +397,35 @@ pub fn measure(p: &LeversParams, jobs: usize, log: impl Fn(&str) + Sync) -> Resu
             value: jobs.to_string(),
             allowed: format!("a thread count the system can start ({e})"),
         })?;
-    pool.install(|| {
+    let one = |seed: u64| -> Result<SeedRun> {
         let (pa, ch) = rayon::join(
-            || paired(p, &log),
+            || paired(p, seed, &log),
             || {
                 p.chains
                     .par_iter()
-                    .map(|v| chain(p, v, &log))
+                    .map(|v| chain(p, v, seed, &log))
                     .collect::<Result<Vec<_>>>()
             },
         );
-        Ok(Measured {
+        Ok(SeedRun {
+            seed,
             paired: pa?,
             chains: ch?,
         })
+    };
+    pool.install(|| {
+        let runs = p.seeds.par_iter().map(|&s| one(s)).collect::<Result<Vec<_>>>()?;
+        Ok(Measured { runs })
     })
+}
+
+/// Mean and standard error pooled over independent repetitions, each given as its own (mean, SE): the
+/// mean of the means, with SE = sqrt(Σ SE_k²)/K.
+pub fn pooled(per_seed: &[(f64, f64)]) -> (f64, f64) {
+    let k = per_seed.len() as f64;
+    let m = per_seed.iter().map(|x| x.0).sum::<f64>() / k;
+    let se = per_seed.iter().map(|x| x.1 * x.1).sum::<f64>().sqrt() / k;
+    (m, se)
 }
 
 /// Mean and standard error of `x`, the error inflated by the lag-1 autocorrelation ρ of the sequence as
@@ -435,11 +466,12 @@ fn mean(x: impl Iterator<Item = f64>) -> f64 {
 /// Γ with its cost, its speed-up and the change of ⟨φ_conf⟩, ⟨Tr Σ⟩, Δφ and ⟨z_cm⟩ against the reference.
 pub fn report(p: &LeversParams, m: &Measured) -> String {
     let mut s = String::new();
+    let seeds: Vec<String> = p.seeds.iter().map(u64::to_string).collect();
     let _ = writeln!(
         s,
         "System: quasi-2D, L = {}, h = {}, N = {}; layer D = {}, T = {}, margin {}; Γ = {:?}; {} taps per Γ \
-         averaged after {} discarded; seed {}. Cost = CPU seconds per static configuration (cycle + settle), \
-         one core.\n",
+         averaged after {} discarded; seed{} {}{}. Cost = CPU seconds per static configuration (cycle + \
+         settle), one core.\n",
         p.width,
         p.height,
         p.n_grains(),
@@ -449,7 +481,13 @@ pub fn report(p: &LeversParams, m: &Measured) -> String {
         p.gammas,
         p.taps_per_gamma,
         p.warmup,
-        p.seed
+        if seeds.len() > 1 { "s" } else { "" },
+        seeds.join(", "),
+        if seeds.len() > 1 {
+            " (independent repetitions, pooled: taps of all seeds per Γ)"
+        } else {
+            ""
+        }
     );
     let _ = writeln!(
         s,
@@ -462,14 +500,24 @@ pub fn report(p: &LeversParams, m: &Measured) -> String {
         s,
         "| Γ | variant | settle steps | cost (s) | speed-up | Δ⟨φ⟩ | Δ⟨Tr Σ⟩ | Δ⟨z_cm⟩ | moved | capped |\n|---|---|---|---|---|---|---|---|---|---|"
     );
-    for (g, taps) in m.paired.iter().enumerate() {
-        let gamma = p.gammas[g];
+    for (g, &gamma) in p.gammas.iter().enumerate() {
+        // Paired differences are independent across taps and seeds: all taps of all seeds together.
+        let taps: Vec<&Vec<Sample>> = m.runs.iter().flat_map(|r| &r.paired[g]).collect();
         let col =
             |v: usize, f: &dyn Fn(&Sample) -> f64| -> Vec<f64> { taps.iter().map(|t| f(&t[v])).collect() };
+        // A stationary mean is per seed (its taps are correlated), then pooled.
+        let stat = |f: &dyn Fn(&Sample) -> f64| {
+            let per: Vec<(f64, f64)> = m
+                .runs
+                .iter()
+                .map(|r| mean_se(&r.paired[g].iter().map(|t| f(&t[0])).collect::<Vec<_>>()))
+                .collect();
+            pooled(&per)
+        };
         let ref_cost = mean(col(0, &|x| x.cpu).into_iter());
-        let (phi_ref, phi_se) = mean_se(&col(0, &|x| x.obs.phi));
-        let (tr_ref, tr_se) = mean_se(&col(0, &|x| x.obs.trace));
-        let (z_ref, z_se) = mean_se(&col(0, &|x| x.obs.zcm));
+        let (phi_ref, phi_se) = stat(&|x| x.obs.phi);
+        let (tr_ref, tr_se) = stat(&|x| x.obs.trace);
+        let (z_ref, z_se) = stat(&|x| x.obs.zcm);
         for (v, var) in p.settles.iter().enumerate() {
             let cost = mean(col(v, &|x| x.cpu).into_iter());
             let steps = mean(col(v, &|x| x.settle_steps as f64).into_iter());
@@ -499,46 +547,66 @@ pub fn report(p: &LeversParams, m: &Measured) -> String {
             }
         }
     }
-    if !m.chains.is_empty() {
+    if !p.chains.is_empty() {
         let _ = writeln!(
             s,
             "\n### Chain levers (separate chains from their own prepared pack)\n\n\
-             Stationary means ± standard error (corrected for tap-to-tap correlation); Δ against the reference \
-             chain of the paired run, ± the combined error. Δφ is the standard deviation of φ_conf over taps.\n"
+             Stationary means ± standard error (corrected for tap-to-tap correlation; with several seeds, the \
+             mean of the seeds' means and its pooled error); Δ against the reference chain of the paired run, \
+             ± the combined error. Δφ is the standard deviation of φ_conf over taps (pooled within seeds).\n"
         );
         let _ = writeln!(
             s,
             "| Γ | variant | settle steps | cost (s) | speed-up | ⟨φ⟩ | Δ⟨φ⟩ | Δφ | ⟨Tr Σ⟩ | Δ⟨Tr Σ⟩ | capped |\n|---|---|---|---|---|---|---|---|---|---|---|"
         );
         for (g, &gamma) in p.gammas.iter().enumerate() {
-            let reference: Vec<Sample> = m.paired[g].iter().map(|t| t[0]).collect();
-            let mut rows: Vec<&[Sample]> = vec![&reference];
-            rows.extend(m.chains.iter().map(|c| c[g].as_slice()));
+            // rows[c][k]: chain c (0 = the paired run's reference) of seed k.
+            let mut rows: Vec<Vec<Vec<Sample>>> = vec![
+                m.runs
+                    .iter()
+                    .map(|r| r.paired[g].iter().map(|t| t[0]).collect())
+                    .collect(),
+            ];
+            for c in 0..p.chains.len() {
+                rows.push(m.runs.iter().map(|r| r.chains[c][g].clone()).collect());
+            }
             let names = std::iter::once("reference").chain(p.chains.iter().map(|c| c.name.as_str()));
-            let stats = |taps: &[Sample], f: &dyn Fn(&Sample) -> f64| {
-                mean_se(&taps.iter().map(f).collect::<Vec<_>>())
+            let stats = |seeds: &[Vec<Sample>], f: &dyn Fn(&Sample) -> f64| {
+                let per: Vec<(f64, f64)> = seeds
+                    .iter()
+                    .map(|taps| mean_se(&taps.iter().map(f).collect::<Vec<_>>()))
+                    .collect();
+                pooled(&per)
             };
-            let sd = |taps: &[Sample]| {
-                let (m, _) = stats(taps, &|x| x.obs.phi);
-                let n = taps.len() as f64;
-                (taps.iter().map(|x| (x.obs.phi - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+            let sd = |seeds: &[Vec<Sample>]| {
+                let var = seeds
+                    .iter()
+                    .map(|taps| {
+                        let (m, _) = mean_se(&taps.iter().map(|x| x.obs.phi).collect::<Vec<_>>());
+                        let n = taps.len() as f64;
+                        taps.iter().map(|x| (x.obs.phi - m).powi(2)).sum::<f64>() / (n - 1.0)
+                    })
+                    .sum::<f64>()
+                    / seeds.len() as f64;
+                var.sqrt()
             };
-            let (phi0, phi0_se) = stats(rows[0], &|x| x.obs.phi);
-            let (tr0, tr0_se) = stats(rows[0], &|x| x.obs.trace);
-            let cost0 = mean(rows[0].iter().map(|x| x.cpu));
-            for (taps, name) in rows.iter().zip(names) {
-                let (phi, phi_se) = stats(taps, &|x| x.obs.phi);
-                let (tr, tr_se) = stats(taps, &|x| x.obs.trace);
-                let cost = mean(taps.iter().map(|x| x.cpu));
-                let steps = mean(taps.iter().map(|x| x.settle_steps as f64));
-                let capped = taps.iter().filter(|x| !x.reached).count();
+            let all = |seeds: &[Vec<Sample>], f: &dyn Fn(&Sample) -> f64| mean(seeds.iter().flatten().map(f));
+            let (phi0, phi0_se) = stats(&rows[0], &|x| x.obs.phi);
+            let (tr0, tr0_se) = stats(&rows[0], &|x| x.obs.trace);
+            let cost0 = all(&rows[0], &|x| x.cpu);
+            for (seeds, name) in rows.iter().zip(names) {
+                let (phi, phi_se) = stats(seeds, &|x| x.obs.phi);
+                let (tr, tr_se) = stats(seeds, &|x| x.obs.trace);
+                let cost = all(seeds, &|x| x.cpu);
+                let steps = all(seeds, &|x| x.settle_steps as f64);
+                let capped = seeds.iter().flatten().filter(|x| !x.reached).count();
                 let _ = writeln!(
                     s,
                     "| {gamma} | {name} | {steps:.0} | {cost:.2} | {:.2} | {phi:.4} ± {phi_se:.4} | {:+.4} ± {:.4} | {:.4} | {tr:.3} ± {tr_se:.3} | {:+.3} ± {:.3} | {capped} |",
                     cost0 / cost,
                     phi - phi0,
                     phi_se.hypot(phi0_se),
-                    sd(taps),
+                    sd(seeds),
                     tr - tr0,
                     tr_se.hypot(tr0_se),
                 );
@@ -564,5 +632,15 @@ mod tests {
         // A slowly drifting sequence is correlated: its error is inflated.
         let y: Vec<f64> = (0..20).map(|k| (k as f64 * 0.2).sin()).collect();
         assert!(mean_se(&y).1 > 1.5 * mean_se_indep(&y).1);
+    }
+
+    #[test]
+    fn pooled_repetitions() {
+        // Four repetitions with equal errors: the pooled error is half of one.
+        let (m, se) = pooled(&[(1.0, 0.2), (2.0, 0.2), (3.0, 0.2), (4.0, 0.2)]);
+        assert_eq!(m, 2.5);
+        assert!((se - 0.1).abs() < 1e-15);
+        // One repetition is itself.
+        assert_eq!(pooled(&[(0.7, 0.03)]), (0.7, 0.03));
     }
 }

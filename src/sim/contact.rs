@@ -25,6 +25,8 @@
 
 use nalgebra::Vector3;
 
+use super::lanes::{Real, V3};
+
 /// Constants of the contact law (identical for grain–grain and grain–wall contacts, paper Sec. II).
 #[derive(Debug, Clone, Copy)]
 pub struct ContactLaw {
@@ -75,37 +77,68 @@ impl ContactLaw {
         dt: f64,
         update_history: bool,
     ) -> ContactForce {
-        let n = c.normal;
+        let mut h = V3::from(*history);
+        let (normal, tangential) = self.force_lanes::<f64>(
+            V3::from(c.normal),
+            c.overlap,
+            V3::from(c.rel_velocity),
+            V3::from(c.spin),
+            c.m_eff,
+            &mut h,
+            dt,
+            update_history,
+        );
+        *history = h.into();
+        ContactForce {
+            normal: normal.into(),
+            tangential: tangential.into(),
+        }
+    }
+
+    /// The law itself, for one contact (`R = f64`) or several side by side (`R = F4`, see `lanes`): the
+    /// same IEEE operations in the same order either way, so both give the same bits. Returns the normal
+    /// and tangential forces on i; `history` is ξ.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn force_lanes<R: Real>(
+        &self,
+        n: V3<R>,
+        overlap: R,
+        rel_velocity: V3<R>,
+        spin: V3<R>,
+        m_eff: R,
+        history: &mut V3<R>,
+        dt: f64,
+        update_history: bool,
+    ) -> (V3<R>, V3<R>) {
         // Normal part: F_n = k_n δ − m_eff γ_n v_n.
-        let vn = c.rel_velocity.dot(&n);
-        let fn_scalar = self.kn * c.overlap - c.m_eff * self.gamma_n * vn;
+        let vn = rel_velocity.dot(n);
+        let fn_scalar = R::splat(self.kn) * overlap - m_eff * R::splat(self.gamma_n) * vn;
         // Tangential relative velocity of the contact points: v_t + n × (r_i ω_i + r_j ω_j).
-        let vt = c.rel_velocity - n * vn + n.cross(&c.spin);
+        let vt = rel_velocity - n * vn + n.cross(spin);
         let mut xi = *history;
         if update_history {
-            xi += vt * dt;
-            xi -= n * xi.dot(&n);
+            xi = xi + vt * R::splat(dt);
+            xi = xi - n * xi.dot(n);
         }
-        let damping = vt * (c.m_eff * self.gamma_t);
-        let mut ft = -(xi * self.kt + damping);
-        let cap = self.mu * fn_scalar.abs();
+        let damping = vt * (m_eff * R::splat(self.gamma_t));
+        let mut ft = -(xi * R::splat(self.kt) + damping);
+        let cap = R::splat(self.mu) * fn_scalar.abs();
         let ft_sq = ft.norm_squared();
         // Squares first: a sticking contact (the common case at rest) needs no square root.
-        if ft_sq > cap * cap {
+        let sliding = ft_sq.gt(cap * cap);
+        if R::any(sliding) {
             // Sliding: scale F_t to the Coulomb cap and make ξ consistent with it.
             let scale = cap / ft_sq.sqrt();
-            ft *= scale;
+            ft = V3::select(sliding, ft * scale, ft);
             if self.kt > 0.0 {
-                xi = -(ft + damping) / self.kt;
+                xi = V3::select(sliding, -(ft + damping) / R::splat(self.kt), xi);
             }
         }
         if update_history {
             *history = xi;
         }
-        ContactForce {
-            normal: n * fn_scalar,
-            tangential: ft,
-        }
+        (n * fn_scalar, ft)
     }
 }
 

@@ -15,8 +15,9 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use super::cell::{Cell, Drive, N_WALLS, WALLS, Wall};
-use super::contact::{ContactInput, ContactLaw, pair_geometry, torque};
+use super::contact::{ContactInput, ContactLaw, torque};
 use super::flight;
+use super::lanes::{F4, LANES, Real, V3};
 use super::neighbor::{NeighborList, PairSlot};
 use super::params::{DIAMETER, INERTIA, MASS, Model, Params, RADIUS};
 use crate::error::{Error, Result};
@@ -761,36 +762,89 @@ fn check_initial(kin: &[Kinematics], cell: &Cell) -> Result<()> {
     Ok(())
 }
 
-/// Contact forces of a run of pairs; returns the largest overlap.
+/// Contact forces of a run of pairs; returns the largest overlap. With AVX2 (checked at run time, and
+/// cached) the lanes are one 256-bit instruction each; without, two SSE2 ones. The bits are the same.
 fn pair_kernel(pairs: &mut [PairSlot], kin: &[Kinematics], c: &StepConsts) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { pair_kernel_avx2(pairs, kin, c) };
+    }
+    pair_kernel_body(pairs, kin, c)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn pair_kernel_avx2(pairs: &mut [PairSlot], kin: &[Kinematics], c: &StepConsts) -> f64 {
+    pair_kernel_body(pairs, kin, c)
+}
+
+/// Per block of pairs, two passes: the distance test over every listed pair (a contact that opened drops
+/// its history), then the contact law on the touching pairs, `LANES` at a time (module `lanes`: the same
+/// bits as one at a time).
+#[inline(always)]
+fn pair_kernel_body(pairs: &mut [PairSlot], kin: &[Kinematics], c: &StepConsts) -> f64 {
     let mut max_overlap = 0.0f64;
-    for p in pairs {
-        let a = &kin[p.i as usize];
-        let b = &kin[p.j as usize];
-        let Some((normal, overlap)) = pair_geometry(&a.x, &b.x, DIAMETER) else {
-            // Not touching: the contact (if any) opened, its history is dropped.
-            if p.overlap > 0.0 {
-                p.history = Vector3::zeros();
-                p.force = Vector3::zeros();
-                p.tangential = Vector3::zeros();
-                p.torque = Vector3::zeros();
+    let mut touching = [0u32; PAIR_CHUNK];
+    for block in pairs.chunks_mut(PAIR_CHUNK) {
+        let mut nt = 0;
+        for (k, p) in block.iter_mut().enumerate() {
+            let d = kin[p.i as usize].x - kin[p.j as usize].x;
+            // Written as `pair_geometry` writes it, so a NaN distance counts as touching there and here.
+            if d.norm_squared() >= DIAMETER * DIAMETER {
+                // Not touching: the contact (if any) opened, its history is dropped.
+                if p.overlap > 0.0 {
+                    p.history = Vector3::zeros();
+                    p.force = Vector3::zeros();
+                    p.tangential = Vector3::zeros();
+                    p.torque = Vector3::zeros();
+                }
+                p.overlap = 0.0;
+            } else {
+                touching[nt] = k as u32;
+                nt += 1;
             }
-            p.overlap = 0.0;
-            continue;
-        };
-        let input = ContactInput {
-            normal,
-            overlap,
-            rel_velocity: a.v - b.v,
-            spin: (a.w + b.w) * RADIUS,
-            m_eff: 0.5 * MASS,
-        };
-        let f = c.law.force(&input, &mut p.history, c.dt, c.update_history);
-        p.force = f.normal + f.tangential;
-        p.tangential = f.tangential;
-        p.torque = torque(RADIUS, &normal, &f.tangential);
-        p.overlap = overlap;
-        max_overlap = max_overlap.max(overlap);
+        }
+        for group in touching[..nt].chunks(LANES) {
+            max_overlap = max_overlap.max(contact_lanes(block, group, kin, c));
+        }
+    }
+    max_overlap
+}
+
+/// The contact law for up to `LANES` touching pairs `group` (indices into `block`) side by side; a short
+/// group repeats its first pair in the spare lanes, whose results are dropped. Returns the largest overlap.
+#[inline(always)]
+fn contact_lanes(block: &mut [PairSlot], group: &[u32], kin: &[Kinematics], c: &StepConsts) -> f64 {
+    let (mut d, mut rel, mut spin, mut hist) = (V3::zeros(), V3::zeros(), V3::zeros(), V3::zeros());
+    for l in 0..LANES {
+        let p = &block[group[if l < group.len() { l } else { 0 }] as usize];
+        let (a, b) = (&kin[p.i as usize], &kin[p.j as usize]);
+        d.set_lane(l, &(a.x - b.x));
+        rel.set_lane(l, &(a.v - b.v));
+        spin.set_lane(l, &((a.w + b.w) * RADIUS));
+        hist.set_lane(l, &p.history);
+    }
+    // As `pair_geometry`: n = d (1/r), δ = d − r.
+    let r = d.norm_squared().sqrt();
+    let n = d * (F4::splat(1.0) / r);
+    let overlap = F4::splat(DIAMETER) - r;
+    let m_eff = F4::splat(0.5 * MASS);
+    let (fn_vec, ft) = c
+        .law
+        .force_lanes(n, overlap, rel, spin, m_eff, &mut hist, c.dt, c.update_history);
+    let force = fn_vec + ft;
+    // As `torque`: −(n × F_t) r.
+    let tq = -(n.cross(ft)) * F4::splat(RADIUS);
+    let mut max_overlap = 0.0f64;
+    for (l, &k) in group.iter().enumerate() {
+        let p = &mut block[k as usize];
+        p.history = hist.lane(l);
+        p.force = force.lane(l);
+        p.tangential = ft.lane(l);
+        p.torque = tq.lane(l);
+        p.overlap = overlap.0[l];
+        max_overlap = max_overlap.max(overlap.0[l]);
     }
     max_overlap
 }
@@ -927,4 +981,100 @@ fn drift_kernel(
         max_sq = max_sq.max(d2);
     }
     (max_sq, finite)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::contact::{ContactInput, pair_geometry};
+    use crate::sim::pack::{DEFAULT_AREA_FRACTION, random_column};
+
+    /// The one-at-a-time evaluation the lane kernel replaces: `pair_geometry`, `ContactLaw::force`, `torque`.
+    fn scalar_pairs(pairs: &mut [PairSlot], kin: &[Kinematics], c: &StepConsts) {
+        for p in pairs {
+            let (a, b) = (&kin[p.i as usize], &kin[p.j as usize]);
+            let Some((normal, overlap)) = pair_geometry(&a.x, &b.x, DIAMETER) else {
+                if p.overlap > 0.0 {
+                    p.history = Vector3::zeros();
+                    p.force = Vector3::zeros();
+                    p.tangential = Vector3::zeros();
+                    p.torque = Vector3::zeros();
+                }
+                p.overlap = 0.0;
+                continue;
+            };
+            let input = ContactInput {
+                normal,
+                overlap,
+                rel_velocity: a.v - b.v,
+                spin: (a.w + b.w) * RADIUS,
+                m_eff: 0.5 * MASS,
+            };
+            let f = c.law.force(&input, &mut p.history, c.dt, c.update_history);
+            p.force = f.normal + f.tangential;
+            p.tangential = f.tangential;
+            p.torque = torque(RADIUS, &normal, &f.tangential);
+            p.overlap = overlap;
+        }
+    }
+
+    fn bits(pairs: &[PairSlot]) -> Vec<u64> {
+        let mut out = Vec::new();
+        for p in pairs {
+            for v in [p.history, p.force, p.tangential, p.torque] {
+                out.extend(v.iter().map(|x| x.to_bits()));
+            }
+            out.push(p.overlap.to_bits());
+        }
+        out
+    }
+
+    #[test]
+    fn lane_pair_kernel_has_the_bits_of_the_scalar_law() {
+        let params = Params {
+            width: 8.3,
+            ..Params::default()
+        };
+        let pos = random_column(&params, 150, 3, DEFAULT_AREA_FRACTION).unwrap();
+        let mut e = Engine::new(params, &pos, 1).unwrap();
+        // A landed pour, stirred: contacts open, close, stick and slide.
+        e.run(120_000).unwrap();
+        for i in 0..e.len() {
+            let s = (i as f64 * 0.618).fract() - 0.5;
+            e.set_velocity(i, Vector3::new(s, 0.3 * s, -0.5 * s));
+            e.set_angular_velocity(i, Vector3::new(2.0 * s, -3.0 * s, s));
+        }
+        e.run(300).unwrap();
+        let kin = e.kin.clone();
+        for update_history in [true, false] {
+            let c = e.consts(update_history);
+            let mut expected = e.nlist.pairs.clone();
+            scalar_pairs(&mut expected, &kin, &c);
+            let touching = expected.iter().filter(|p| p.overlap > 0.0).count();
+            let sliding = expected
+                .iter()
+                .filter(|p| {
+                    let fnorm = (p.force - p.tangential).norm();
+                    p.overlap > 0.0 && (p.tangential.norm() - c.law.mu * fnorm).abs() < 1e-9 * fnorm
+                })
+                .count();
+            assert!(
+                touching > 100 && sliding > 5,
+                "{touching} touching, {sliding} sliding"
+            );
+            // The dispatched kernel (AVX2 here when the CPU has it) and the plain build of the same body.
+            let mut lanes = e.nlist.pairs.clone();
+            pair_kernel(&mut lanes, &kin, &c);
+            let mut plain = e.nlist.pairs.clone();
+            pair_kernel_body(&mut plain, &kin, &c);
+            assert!(
+                bits(&lanes) == bits(&expected),
+                "lane kernel differs from the scalar law"
+            );
+            assert!(
+                bits(&plain) == bits(&expected),
+                "plain build differs from the scalar law"
+            );
+        }
+    }
 }

@@ -4,6 +4,7 @@ pub mod cell;
 pub mod contact;
 pub mod engine;
 pub mod flight;
+pub mod lanes;
 pub mod neighbor;
 pub mod pack;
 pub mod params;

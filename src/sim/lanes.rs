@@ -1,0 +1,271 @@
+//! Arithmetic on one contact (`f64`) or on `LANES` contacts side by side (`F4`), so one expression of the
+//! contact law serves both the scalar paths and the vectorised pair kernel.
+//!
+//! `F4` is four `f64` lanes whose operations are element-wise loops the compiler turns into SIMD
+//! instructions (two SSE2 or one AVX2 instruction each). Every lane does exactly the IEEE operations the
+//! scalar code does, in the same order (Rust never fuses a multiply and an add on its own), so a lane's
+//! result has the same bits as the scalar result: vectorising changes speed, not trajectories.
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+use nalgebra::Vector3;
+
+/// Contacts evaluated side by side in the pair kernel.
+pub const LANES: usize = 4;
+
+/// A real number, or several in lanes.
+pub trait Real:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
+{
+    /// Result of a comparison, per lane.
+    type Mask: Copy;
+    /// The value `x` in every lane.
+    fn splat(x: f64) -> Self;
+    /// |x|.
+    fn abs(self) -> Self;
+    /// Correctly rounded square root.
+    fn sqrt(self) -> Self;
+    /// self > other, per lane.
+    fn gt(self, other: Self) -> Self::Mask;
+    /// Whether any lane of `m` is set.
+    fn any(m: Self::Mask) -> bool;
+    /// `a` where `m` is set, else `b`.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+}
+
+impl Real for f64 {
+    type Mask = bool;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn gt(self, other: Self) -> bool {
+        self > other
+    }
+    #[inline(always)]
+    fn any(m: bool) -> bool {
+        m
+    }
+    #[inline(always)]
+    fn select(m: bool, a: Self, b: Self) -> Self {
+        if m { a } else { b }
+    }
+}
+
+/// Four lanes of `f64`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(align(32))]
+pub struct F4(pub [f64; LANES]);
+
+macro_rules! lane_op {
+    ($tr:ident, $m:ident, $op:tt) => {
+        impl $tr for F4 {
+            type Output = F4;
+            #[inline(always)]
+            fn $m(self, o: F4) -> F4 {
+                F4(std::array::from_fn(|l| self.0[l] $op o.0[l]))
+            }
+        }
+    };
+}
+lane_op!(Add, add, +);
+lane_op!(Sub, sub, -);
+lane_op!(Mul, mul, *);
+lane_op!(Div, div, /);
+
+impl Neg for F4 {
+    type Output = F4;
+    #[inline(always)]
+    fn neg(self) -> F4 {
+        F4(self.0.map(|x| -x))
+    }
+}
+
+impl Real for F4 {
+    type Mask = [bool; LANES];
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        F4([x; LANES])
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        F4(self.0.map(f64::abs))
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        F4(self.0.map(f64::sqrt))
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> [bool; LANES] {
+        std::array::from_fn(|l| self.0[l] > o.0[l])
+    }
+    #[inline(always)]
+    fn any(m: [bool; LANES]) -> bool {
+        m.iter().any(|&b| b)
+    }
+    #[inline(always)]
+    fn select(m: [bool; LANES], a: Self, b: Self) -> Self {
+        F4(std::array::from_fn(|l| if m[l] { a.0[l] } else { b.0[l] }))
+    }
+}
+
+/// A 3-vector of `R`; its products are nalgebra's, operation for operation (dot = (x x' + y y') + z z',
+/// cross = (y z' − z y', z x' − x z', x y' − y x')), so the scalar instance reproduces `Vector3` bits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct V3<R> {
+    /// x component.
+    pub x: R,
+    /// y component.
+    pub y: R,
+    /// z component.
+    pub z: R,
+}
+
+impl<R: Real> V3<R> {
+    /// (x, y, z).
+    #[inline(always)]
+    pub fn new(x: R, y: R, z: R) -> Self {
+        V3 { x, y, z }
+    }
+    /// Dot product.
+    #[inline(always)]
+    pub fn dot(self, o: Self) -> R {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+    /// Cross product.
+    #[inline(always)]
+    pub fn cross(self, o: Self) -> Self {
+        V3::new(
+            self.y * o.z - self.z * o.y,
+            self.z * o.x - self.x * o.z,
+            self.x * o.y - self.y * o.x,
+        )
+    }
+    /// Squared length.
+    #[inline(always)]
+    pub fn norm_squared(self) -> R {
+        self.dot(self)
+    }
+    /// Per lane: `a` where `m` is set, else `b`.
+    #[inline(always)]
+    pub fn select(m: R::Mask, a: Self, b: Self) -> Self {
+        V3::new(
+            R::select(m, a.x, b.x),
+            R::select(m, a.y, b.y),
+            R::select(m, a.z, b.z),
+        )
+    }
+}
+
+impl<R: Real> Add for V3<R> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        V3::new(self.x + o.x, self.y + o.y, self.z + o.z)
+    }
+}
+impl<R: Real> Sub for V3<R> {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        V3::new(self.x - o.x, self.y - o.y, self.z - o.z)
+    }
+}
+impl<R: Real> Mul<R> for V3<R> {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, s: R) -> Self {
+        V3::new(self.x * s, self.y * s, self.z * s)
+    }
+}
+impl<R: Real> Div<R> for V3<R> {
+    type Output = Self;
+    #[inline(always)]
+    fn div(self, s: R) -> Self {
+        V3::new(self.x / s, self.y / s, self.z / s)
+    }
+}
+impl<R: Real> Neg for V3<R> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        V3::new(-self.x, -self.y, -self.z)
+    }
+}
+
+impl From<Vector3<f64>> for V3<f64> {
+    #[inline(always)]
+    fn from(v: Vector3<f64>) -> Self {
+        V3::new(v.x, v.y, v.z)
+    }
+}
+impl From<V3<f64>> for Vector3<f64> {
+    #[inline(always)]
+    fn from(v: V3<f64>) -> Self {
+        Vector3::new(v.x, v.y, v.z)
+    }
+}
+
+impl V3<F4> {
+    /// Lane `l` as a vector.
+    #[inline(always)]
+    pub fn lane(&self, l: usize) -> Vector3<f64> {
+        Vector3::new(self.x.0[l], self.y.0[l], self.z.0[l])
+    }
+    /// Sets lane `l` to `v`.
+    #[inline(always)]
+    pub fn set_lane(&mut self, l: usize, v: &Vector3<f64>) {
+        self.x.0[l] = v.x;
+        self.y.0[l] = v.y;
+        self.z.0[l] = v.z;
+    }
+    /// All lanes zero.
+    #[inline(always)]
+    pub fn zeros() -> Self {
+        let z = F4::splat(0.0);
+        V3::new(z, z, z)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scalar_products_match_nalgebra_bits() {
+        // Values whose sums round, so a different association would show in the last bits.
+        let a = Vector3::new(0.1, -1.0 / 3.0, 7.0e-9);
+        let b = Vector3::new(2.0 / 7.0, 0.3, -1.0e8);
+        let (va, vb) = (V3::from(a), V3::from(b));
+        assert_eq!(va.dot(vb).to_bits(), a.dot(&b).to_bits());
+        assert_eq!(va.norm_squared().to_bits(), a.norm_squared().to_bits());
+        let c: Vector3<f64> = va.cross(vb).into();
+        let d = a.cross(&b);
+        for k in 0..3 {
+            assert_eq!(c[k].to_bits(), d[k].to_bits());
+        }
+        let q: Vector3<f64> = (va / 3.0).into();
+        assert_eq!(q, a / 3.0);
+    }
+
+    #[test]
+    fn lanes_select_and_compare_per_lane() {
+        let a = F4([1.0, -2.0, 3.0, f64::NAN]);
+        let b = F4([0.5, 0.0, 4.0, 1.0]);
+        let m = a.gt(b);
+        assert_eq!(m, [true, false, false, false]);
+        assert!(F4::any(m) && !F4::any([false; LANES]));
+        assert_eq!(F4::select(m, a, b).0, [1.0, 0.0, 4.0, 1.0]);
+        assert_eq!(a.abs().0[1], 2.0);
+        assert_eq!(F4([4.0, 9.0, 2.0, 0.0]).sqrt().0[..2], [2.0, 3.0]);
+    }
+}
