@@ -259,7 +259,8 @@ pub struct BenchLammpsArgs {
     /// Seed of the prepared pack.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Leave out the line of tapas with its fast settings (translational criterion, ballistic flight).
+    /// Leave out the line of tapas with the settle of `pipelines/paper.toml` (translational KE < 1e-5,
+    /// ballistic flight).
     #[arg(long)]
     pub no_fast: bool,
     /// Runs at a time (LAMMPS and tapas side by side; each serial and timed in CPU seconds).
@@ -770,8 +771,10 @@ fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
             width: l.trim().parse().map_err(|_| bad())?,
         });
     }
+    // The settle of `pipelines/paper.toml` (docs/speed-vs-error.md: each part within error).
     let fast = StaticCriterion {
         include_rotation: false,
+        ke_threshold: 1e-5,
         ..StaticCriterion::default()
     };
     let pool = rayon::ThreadPoolBuilder::new()
@@ -798,7 +801,8 @@ fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
                         },
                         || {
                             (!a.no_fast).then(|| {
-                                let label = "tapas, translational criterion + ballistic flight";
+                                let label =
+                                    "tapas, paper.toml settle: translational KE < 1e-5, ballistic flight";
                                 tapas_taps(&engine, &jumps, &a.gammas, a.taps, &fast, label)
                             })
                         },

@@ -133,7 +133,7 @@ impl LeversParams {
 }
 
 /// The default settle variants: the reference, the translational-only criterion, thresholds 1e-5 and 1e-7,
-/// ballistic flight, translational only with ballistic flight, and the drag.
+/// ballistic flight, translational only with ballistic flight (with threshold 1e-6 and 1e-5), and the drag.
 pub fn default_settles() -> Vec<SettleVariant> {
     let r = StaticCriterion::default();
     let mk = |name: &str, criterion: StaticCriterion, ballistic: bool| SettleVariant {
@@ -166,6 +166,14 @@ pub fn default_settles() -> Vec<SettleVariant> {
         ),
         mk("ballistic flight", r, true),
         mk("translational only + ballistic", trans, true),
+        mk(
+            "translational only, KE 1e-5 + ballistic",
+            StaticCriterion {
+                ke_threshold: 1e-5,
+                ..trans
+            },
+            true,
+        ),
         mk(
             "drag 5 below KE 1e-3",
             StaticCriterion {

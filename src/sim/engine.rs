@@ -7,9 +7,10 @@
 //! (in the neighbour list) and per grain–wall contact (`WallSlots`).
 //!
 //! A step (velocity Verlet, as LAMMPS `fix nve/sphere`): half-kick and drift; rebuild the list if due;
-//! forces at the new positions with the half-step velocities; half-kick. Forces are computed per pair and
-//! then summed per grain in a fixed order (CSR rows), so the result is bit-identical whatever the number
-//! of threads.
+//! forces at the new positions with the half-step velocities; half-kick. Forces are computed per pair (the
+//! touching pairs four at a time in SIMD lanes, module `lanes`, with the bits of one at a time) and then
+//! summed per grain in a fixed order (CSR rows), so the result is bit-identical whatever the number of
+//! threads.
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
