@@ -427,6 +427,12 @@ pub fn measure(p: &LeversParams, jobs: usize, log: impl Fn(&str) + Sync) -> Resu
     })
 }
 
+/// Stationary mean and error from independent repetitions of one series: each repetition's `mean_se`,
+/// pooled.
+fn pooled_mean_se(series: impl Iterator<Item = Vec<f64>>) -> (f64, f64) {
+    pooled(&series.map(|x| mean_se(&x)).collect::<Vec<_>>())
+}
+
 /// Mean and standard error pooled over independent repetitions, each given as its own (mean, SE): the
 /// mean of the means, with SE = sqrt(Σ SE_k²)/K.
 pub fn pooled(per_seed: &[(f64, f64)]) -> (f64, f64) {
@@ -515,12 +521,11 @@ pub fn report(p: &LeversParams, m: &Measured) -> String {
             |v: usize, f: &dyn Fn(&Sample) -> f64| -> Vec<f64> { taps.iter().map(|t| f(&t[v])).collect() };
         // A stationary mean is per seed (its taps are correlated), then pooled.
         let stat = |f: &dyn Fn(&Sample) -> f64| {
-            let per: Vec<(f64, f64)> = m
-                .runs
-                .iter()
-                .map(|r| mean_se(&r.paired[g].iter().map(|t| f(&t[0])).collect::<Vec<_>>()))
-                .collect();
-            pooled(&per)
+            pooled_mean_se(
+                m.runs
+                    .iter()
+                    .map(|r| r.paired[g].iter().map(|t| f(&t[0])).collect()),
+            )
         };
         let ref_cost = mean(col(0, &|x| x.cpu).into_iter());
         let (phi_ref, phi_se) = stat(&|x| x.obs.phi);
@@ -580,11 +585,7 @@ pub fn report(p: &LeversParams, m: &Measured) -> String {
             }
             let names = std::iter::once("reference").chain(p.chains.iter().map(|c| c.name.as_str()));
             let stats = |seeds: &[Vec<Sample>], f: &dyn Fn(&Sample) -> f64| {
-                let per: Vec<(f64, f64)> = seeds
-                    .iter()
-                    .map(|taps| mean_se(&taps.iter().map(f).collect::<Vec<_>>()))
-                    .collect();
-                pooled(&per)
+                pooled_mean_se(seeds.iter().map(|taps| taps.iter().map(f).collect()))
             };
             let sd = |seeds: &[Vec<Sample>]| {
                 let var = seeds

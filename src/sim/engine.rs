@@ -793,14 +793,7 @@ fn pair_kernel_body(pairs: &mut [PairSlot], kin: &[Kinematics], c: &StepConsts) 
             let d = kin[p.i as usize].x - kin[p.j as usize].x;
             // Written as `pair_geometry` writes it, so a NaN distance counts as touching there and here.
             if d.norm_squared() >= DIAMETER * DIAMETER {
-                // Not touching: the contact (if any) opened, its history is dropped.
-                if p.overlap > 0.0 {
-                    p.history = Vector3::zeros();
-                    p.force = Vector3::zeros();
-                    p.tangential = Vector3::zeros();
-                    p.torque = Vector3::zeros();
-                }
-                p.overlap = 0.0;
+                p.separate();
             } else {
                 touching[nt] = k as u32;
                 nt += 1;
@@ -995,13 +988,7 @@ mod tests {
         for p in pairs {
             let (a, b) = (&kin[p.i as usize], &kin[p.j as usize]);
             let Some((normal, overlap)) = pair_geometry(&a.x, &b.x, DIAMETER) else {
-                if p.overlap > 0.0 {
-                    p.history = Vector3::zeros();
-                    p.force = Vector3::zeros();
-                    p.tangential = Vector3::zeros();
-                    p.torque = Vector3::zeros();
-                }
-                p.overlap = 0.0;
+                p.separate();
                 continue;
             };
             let input = ContactInput {

@@ -39,6 +39,15 @@ impl PairSlot {
             overlap: 0.0,
         }
     }
+
+    /// The pair does not touch this step: a contact that was open drops its history and forces.
+    #[inline(always)]
+    pub fn separate(&mut self) {
+        if self.overlap > 0.0 {
+            *self = PairSlot::new(self.i, self.j, Vector3::zeros());
+        }
+        self.overlap = 0.0;
+    }
 }
 
 /// Verlet list with cell-list construction.
