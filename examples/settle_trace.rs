@@ -28,7 +28,20 @@ fn main() {
                 let ke = e.kinetic_energy();
                 let vmax = e.kinematics().iter().map(|k| k.v.norm()).fold(0.0, f64::max);
                 let nc = e.contacts().len();
-                println!("tap {k} step {s} contacts {nc} ke_t {:.3e} ke_r {:.3e} vmax {:.3e} support {:.3} zcm {:.4}", ke.translational, ke.rotational, vmax, c.support(e), e.center_of_mass_z());
+                // Share of grains that are quiet (speed and rim speed below each threshold): what
+                // freezing quiet grains could save.
+                let quiet = |vs: f64| {
+                    e.kinematics().iter().filter(|k| k.v.norm() < vs && 0.5 * k.w.norm() < vs).count() as f64
+                        / e.len() as f64
+                };
+                // Share of grains with no listed neighbour: in free flight until the next list build.
+                let mut listed = vec![false; e.len()];
+                for p in e.pairs() {
+                    listed[p.i as usize] = true;
+                    listed[p.j as usize] = true;
+                }
+                let lone = listed.iter().filter(|&&l| !l).count() as f64 / e.len() as f64;
+                println!("tap {k} step {s} lone {lone:.2} contacts {nc} ke_t {:.3e} ke_r {:.3e} vmax {:.3e} support {:.3} zcm {:.4} quiet(1e-2,1e-3,1e-4) {:.2} {:.2} {:.2}", ke.translational, ke.rotational, vmax, c.support(e), e.center_of_mass_z(), quiet(1e-2), quiet(1e-3), quiet(1e-4));
             }
         }).unwrap();
         e.stop_drive();

@@ -86,6 +86,8 @@ pub struct SettleVariant {
     pub criterion: StaticCriterion,
     /// Whether contact-free flight is jumped over (`Params::ballistic`).
     pub ballistic: bool,
+    /// Whether grains without neighbours fly on their parabolas unstepped (`Params::ballistic_grains`).
+    pub ballistic_grains: bool,
 }
 
 /// A chain variant (unpaired lever): model parameters and criterion of a whole chain.
@@ -140,6 +142,13 @@ pub fn default_settles() -> Vec<SettleVariant> {
         name: name.into(),
         criterion,
         ballistic,
+        ballistic_grains: false,
+    };
+    let per_grain = |name: &str, criterion: StaticCriterion| SettleVariant {
+        name: name.into(),
+        criterion,
+        ballistic: true,
+        ballistic_grains: true,
     };
     let trans = StaticCriterion {
         include_rotation: false,
@@ -170,6 +179,57 @@ pub fn default_settles() -> Vec<SettleVariant> {
             "translational only, KE 1e-5 + ballistic",
             StaticCriterion {
                 ke_threshold: 1e-5,
+                ..trans
+            },
+            true,
+        ),
+        per_grain("ballistic flight, also per grain", r),
+        per_grain(
+            "translational only, KE 1e-5 + ballistic per grain",
+            StaticCriterion {
+                ke_threshold: 1e-5,
+                ..trans
+            },
+        ),
+        SettleVariant {
+            name: "translational only, KE 1e-5 + ballistic per grain + sleep v 1e-3".into(),
+            criterion: StaticCriterion {
+                ke_threshold: 1e-5,
+                sleep_speed: 1e-3,
+                sleep_steps: 500,
+                wake_force: 0.3,
+                ..trans
+            },
+            ballistic: true,
+            ballistic_grains: true,
+        },
+        mk(
+            "sleep v 1e-3, 500 steps, wake 0.3",
+            StaticCriterion {
+                sleep_speed: 1e-3,
+                sleep_steps: 500,
+                wake_force: 0.3,
+                ..r
+            },
+            false,
+        ),
+        mk(
+            "sleep v 1e-2, 500 steps, wake 1",
+            StaticCriterion {
+                sleep_speed: 1e-2,
+                sleep_steps: 500,
+                wake_force: 1.0,
+                ..r
+            },
+            false,
+        ),
+        mk(
+            "translational only, KE 1e-5 + ballistic + sleep v 1e-3",
+            StaticCriterion {
+                ke_threshold: 1e-5,
+                sleep_speed: 1e-3,
+                sleep_steps: 500,
+                wake_force: 0.3,
                 ..trans
             },
             true,
@@ -303,6 +363,7 @@ fn paired(p: &LeversParams, seed: u64, log: &(impl Fn(&str) + Sync)) -> Result<V
                 .map(|v| {
                     let vp = Params {
                         ballistic: v.ballistic,
+                        ballistic_grains: v.ballistic_grains,
                         ..params.clone()
                     };
                     let mut e = Engine::from_snapshot(vp, &snap, 1)?;

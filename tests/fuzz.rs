@@ -350,6 +350,11 @@ fn physical(c: &RunConfig) -> Result<(), String> {
     let s = &c.static_criterion;
     check(pos(s.ke_threshold) && s.check_every > 0, "static criterion")?;
     check((0.0..=1.0).contains(&s.min_support), "min_support in [0, 1]")?;
+    check(
+        s.sleep_speed == 0.0
+            || (pos(s.sleep_speed) && s.sleep_steps > 0 && pos(s.wake_force) && s.damping == 0.0),
+        "sleeping: speed, steps and wake force set, no drag",
+    )?;
     let a = c.prepare.area_fraction;
     check(a > 0.0 && a <= 0.5, "area_fraction in (0, 0.5]")?;
     let text = c.to_toml();

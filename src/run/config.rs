@@ -222,6 +222,24 @@ impl RunConfig {
                 "> 0 when damping > 0",
             ));
         }
+        if !(s.sleep_speed.is_finite() && s.sleep_speed >= 0.0) {
+            return Err(bad("static.sleep_speed", s.sleep_speed, ">= 0"));
+        }
+        if s.sleep_speed > 0.0 {
+            if s.sleep_steps == 0 {
+                return Err(bad("static.sleep_steps", 0, ">= 1 when sleep_speed > 0"));
+            }
+            if !(s.wake_force.is_finite() && s.wake_force > 0.0) {
+                return Err(bad("static.wake_force", s.wake_force, "> 0 when sleep_speed > 0"));
+            }
+            if s.damping > 0.0 {
+                return Err(bad(
+                    "static.sleep_speed",
+                    s.sleep_speed,
+                    "0 when static.damping > 0 (one settle acceleration at a time)",
+                ));
+            }
+        }
         let p = &self.prepare;
         if !(p.area_fraction > 0.0 && p.area_fraction <= 0.5) {
             return Err(bad("prepare.area_fraction", p.area_fraction, "(0, 0.5]"));
@@ -255,6 +273,9 @@ pub fn commented_default() -> String {
          #        Opt-in settle acceleration: damping = c > 0 puts a drag -c m v, -c I w on every grain once\n\
          #        the bed has landed and its KE per grain is below damping_below, until the criterion holds;\n\
          #        the criterion must then hold again without the drag (README, speed against error).\n\
+         #        Or sleeping grains: sleep_speed = v > 0 freezes a grain whose speed stays below v for\n\
+         #        sleep_steps steps once the cell is at rest; it wakes when the force on it exceeds\n\
+         #        wake_force [m g]; all are woken and the criterion checked again at the end.\n\
          # [prepare]: dilute random column and its settle cap.\n\n{body}"
     )
 }

@@ -316,6 +316,8 @@ pub fn run_cycle(engine: &mut Engine, amplitude: f64, omega: f64) -> Result<f64>
         engine.run(ZCM_SAMPLE_EVERY.min(cycle_end - engine.step_index()))?;
         zcm_max = zcm_max.max(engine.center_of_mass_z());
     }
+    // A snapshot after the cycle (paired settles) then holds the whole state.
+    engine.end_free_flight();
     Ok(zcm_max)
 }
 

@@ -11,6 +11,16 @@
 //! touching pairs four at a time in SIMD lanes, module `lanes`, with the bits of one at a time) and then
 //! summed per grain in a fixed order (CSR rows), so the result is bit-identical whatever the number of
 //! threads.
+//!
+//! Free grains (opt-in, `Params::ballistic_grains`, once the cell is at rest): at a list build, a grain with
+//! no listed neighbour cannot touch another grain before the next build, nor a wall before its own exit
+//! time; until the earlier of the two it moves on its exact parabola from its state at the build and is
+//! not stepped (module `flight`).
+//!
+//! Sleeping grains (opt-in, `Engine::set_sleep`, once the cell is at rest): a grain that has been quiet for a
+//! while is frozen; a pair of frozen grains keeps its force without evaluating the law, a frozen grain none
+//! of whose listed neighbours is awake is not visited at all, and a frozen grain wakes as soon as the force
+//! or torque on it exceeds a threshold (a neighbour moving against it, a grain landing on it).
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -55,6 +65,55 @@ pub struct WallSlots {
     /// Overlap with the wall (0 when not in contact).
     pub overlap: [f64; N_WALLS],
 }
+
+/// When grains fall asleep and wake (`Engine::set_sleep`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SleepRule {
+    /// A grain is quiet in a step when its speed and its rim speed |ω| d/2 are below this [sqrt(g d)].
+    pub speed: f64,
+    /// Consecutive quiet steps after which a grain falls asleep (its velocity and spin set to zero).
+    pub steps: u32,
+    /// A sleeping grain wakes when the force on it (gravity included) exceeds this, or the torque this
+    /// times d/2 [m g]; a grain does not fall asleep above it.
+    pub wake_force: f64,
+}
+
+/// Sleep state of one grain.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SleepSlot {
+    /// Frozen: not moved, and its pairs with other sleeping grains keep their forces.
+    pub asleep: bool,
+    /// Awake, or asleep with an awake listed neighbour: its forces are evaluated this step.
+    pub active: bool,
+    /// Consecutive quiet steps so far.
+    pub quiet: u32,
+}
+
+/// A grain on its own parabola (`Params::ballistic_grains`): free while the step counter is below `until`,
+/// its state computed from the origin (`s0`, `x0`, `v0`) it had at the list build.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct FreeSlot {
+    until: u64,
+    s0: u64,
+    x0: Vector3<f64>,
+    v0: Vector3<f64>,
+}
+
+impl FreeSlot {
+    /// Position and velocity at `step` under gravity alone: the velocity-Verlet result, exactly.
+    #[inline(always)]
+    fn at(&self, step: u64, dt: f64, gravity: f64) -> (Vector3<f64>, Vector3<f64>) {
+        let t = (step - self.s0) as f64 * dt;
+        let a = Vector3::new(0.0, 0.0, -gravity);
+        (self.x0 + self.v0 * t + a * (0.5 * t * t), self.v0 + a * t)
+    }
+}
+
+/// Fewest steps worth a free window (each costs a classification at the build).
+const MIN_FREE: u64 = 4;
+
+/// Steps between decisions to put quiet grains to sleep (each decision re-derives the active set).
+const SLEEP_EVERY: u64 = 50;
 
 /// Mean kinetic energy per grain.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -134,6 +193,21 @@ pub struct Engine {
     free_until: u64,
     /// Steps jumped over in free flight so far (a diagnostic; not part of a snapshot).
     jumped: u64,
+    /// Sleeping grains (opt-in; not part of a snapshot, like `damping`).
+    sleep: Option<SleepRule>,
+    sleepers: Vec<SleepSlot>,
+    /// Whether every pair must be evaluated this step (after a list build the slots hold no forces).
+    all_pairs: bool,
+    /// Grain-steps skipped by sleeping so far (a diagnostic).
+    slept: u64,
+    /// Sleeping grains at the last update of the sleep states.
+    n_asleep: usize,
+    /// Free grains (`Params::ballistic_grains`; not part of a snapshot).
+    free: Vec<FreeSlot>,
+    /// Grains free since the last build.
+    n_free: usize,
+    /// Grain-steps not stepped because the grain was free, so far (a diagnostic).
+    free_steps: u64,
 }
 
 /// Constants the kernels need, copied out of the engine so the kernels borrow nothing mutable from it.
@@ -148,6 +222,14 @@ struct StepConsts {
     z_cell: f64,
     v_cell: f64,
     damping: f64,
+    /// The sleep rule in force this step (only with the cell at rest).
+    sleep: Option<SleepRule>,
+    /// Some grain is in free flight (skipped by the grain pass).
+    any_free: bool,
+    /// Pairs of two sleeping grains keep their forces, and sleeping grains without an awake neighbour
+    /// their loads (false when every force must be evaluated: after a list build, or after grains fell
+    /// asleep, whose last forces still hold the damping of their last motion).
+    skip_sleeping: bool,
 }
 
 /// Largest overlap initial positions may have [d]: a pack restored from a static state overlaps by ~1e-4.
@@ -209,6 +291,14 @@ impl Engine {
             damping: 0.0,
             free_until: 0,
             jumped: 0,
+            sleep: None,
+            sleepers: vec![SleepSlot::default(); n],
+            all_pairs: true,
+            slept: 0,
+            n_asleep: 0,
+            free: vec![FreeSlot::default(); n],
+            n_free: 0,
+            free_steps: 0,
         };
         // Builds the neighbour list once; the first force evaluation uses it.
         engine.check_pair_overlaps()?;
@@ -216,7 +306,9 @@ impl Engine {
         Ok(engine)
     }
 
-    /// The complete dynamic state.
+    /// The complete dynamic state. Sleeping and free flight are not part of it: an engine restored from a
+    /// snapshot taken while grains sleep or fly free has them all awake and stepped (snapshots are taken
+    /// at static states and after cycles, where `settle` and the cycle have ended both).
     pub fn snapshot(&self) -> Snapshot {
         Snapshot {
             step: self.step,
@@ -280,6 +372,14 @@ impl Engine {
             damping: 0.0,
             free_until: 0,
             jumped: 0,
+            sleep: None,
+            sleepers: vec![SleepSlot::default(); n],
+            all_pairs: true,
+            slept: 0,
+            n_asleep: 0,
+            free: vec![FreeSlot::default(); n],
+            n_free: 0,
+            free_steps: 0,
         })
     }
 
@@ -357,12 +457,14 @@ impl Engine {
     /// Sets a grain's velocity (tests, initial conditions). Takes effect from the next step.
     pub fn set_velocity(&mut self, i: usize, v: Vector3<f64>) {
         self.free_until = 0;
+        self.wake(i);
         self.kin[i].v = v;
         self.apply_constraints(i);
     }
     /// Sets a grain's angular velocity.
     pub fn set_angular_velocity(&mut self, i: usize, w: Vector3<f64>) {
         self.free_until = 0;
+        self.wake(i);
         self.kin[i].w = w;
         self.apply_constraints(i);
     }
@@ -370,7 +472,55 @@ impl Engine {
     /// shorten the end of a settle (`StaticCriterion::damping`); not part of a snapshot.
     pub fn set_damping(&mut self, c: f64) {
         self.free_until = 0;
+        self.release_free(false);
         self.damping = c;
+    }
+
+    /// Lets quiet grains sleep by `rule` while the cell is at rest (`None`: every grain awake, the
+    /// reference dynamics). Waking keeps positions and the forces of the last evaluation; a woken grain
+    /// starts from rest. Used only to shorten a settle (`StaticCriterion::sleep_speed`).
+    pub fn set_sleep(&mut self, rule: Option<SleepRule>) {
+        self.free_until = 0;
+        self.sleep = rule;
+        self.n_asleep = 0;
+        for s in &mut self.sleepers {
+            *s = SleepSlot::default();
+        }
+    }
+
+    /// Wakes grain i if it sleeps (it is about to be moved from outside).
+    fn wake(&mut self, i: usize) {
+        if self.free[i].until > 0 {
+            // Its state is current (synced after every run); it is stepped from now on.
+            self.free[i].until = 0;
+            self.n_free -= 1;
+        }
+        if self.sleepers[i].asleep {
+            self.sleepers[i] = SleepSlot::default();
+            if let Some(rule) = self.sleep {
+                self.update_sleep(&rule, false);
+            }
+        }
+    }
+
+    /// The sleep rule set, if any.
+    pub fn sleep_rule(&self) -> Option<SleepRule> {
+        self.sleep
+    }
+
+    /// Sleep state of every grain.
+    pub fn sleep_slots(&self) -> &[SleepSlot] {
+        &self.sleepers
+    }
+
+    /// Number of sleeping grains now.
+    pub fn sleeping(&self) -> usize {
+        self.n_asleep
+    }
+
+    /// Grain-steps not integrated because the grain slept, since this engine was made (a diagnostic).
+    pub fn slept_grain_steps(&self) -> u64 {
+        self.slept
     }
 
     /// Steps jumped over in contact-free flight (`Params::ballistic`) since this engine was made.
@@ -386,6 +536,8 @@ impl Engine {
     /// Sets a constant external force on grain i (e.g. a push at its centre), applied every step.
     pub fn set_external_force(&mut self, i: usize, f: Vector3<f64>) {
         self.free_until = 0;
+        self.release_free(false);
+        self.wake(i);
         if self.external.is_empty() {
             self.external = vec![Vector3::zeros(); self.kin.len()];
         }
@@ -404,6 +556,10 @@ impl Engine {
     /// Starts one cycle of the cell at the current step.
     pub fn start_tap(&mut self, amplitude: f64, omega: f64) {
         self.free_until = 0;
+        self.release_free(false);
+        if self.sleepers.iter().any(|s| s.asleep) {
+            self.set_sleep(self.sleep);
+        }
         self.drive = Drive::tap(self.step, amplitude, omega, self.params.dt);
     }
     /// Puts the cell to rest (it must be at z = 0 for the state to be consistent).
@@ -482,9 +638,121 @@ impl Engine {
     /// Forces the neighbour list to be rebuilt now (e.g. at a static configuration, so that a run restored
     /// from a checkpoint taken there continues identically).
     pub fn rebuild(&mut self) {
+        self.release_free(false);
+        self.build_list();
+    }
+
+    fn build_list(&mut self) {
         self.scratch.clear();
         self.scratch.extend(self.kin.iter().map(|k| k.x));
         self.nlist.build(&self.scratch, self.cell.width);
+        // The new slots carry histories but no forces: evaluate every pair once.
+        self.all_pairs = true;
+    }
+
+    /// Brings every free grain's position and velocity to the current step (from its origin, so the
+    /// result does not depend on how often this runs). Called before anything outside reads the state.
+    fn sync_free(&mut self) {
+        if self.n_free == 0 {
+            return;
+        }
+        let (step, dt, g) = (self.step, self.params.dt, self.params.gravity);
+        for (f, k) in self.free.iter().zip(&mut self.kin) {
+            // Unreleased windows run to at least this step (the drift releases one at its last step).
+            if f.until > 0 {
+                (k.x, k.v) = f.at(step, dt, g);
+            }
+        }
+    }
+
+    /// Ends every free window now (the grains are stepped again from their current state). `mid_step`:
+    /// inside a step whose closing half-kick is still due, so the velocities left are the half-step ones.
+    fn release_free(&mut self, mid_step: bool) {
+        if self.n_free == 0 {
+            return;
+        }
+        self.sync_free();
+        let back = Vector3::new(0.0, 0.0, -MASS * self.params.gravity) * (0.5 * self.params.dt / MASS);
+        for (f, k) in self.free.iter_mut().zip(&mut self.kin) {
+            if f.until > 0 && mid_step {
+                k.v -= back;
+            }
+            f.until = 0;
+        }
+        self.n_free = 0;
+    }
+
+    /// Right after a list build: frees every grain with no listed neighbour and no wall contact for as long
+    /// as it can neither move skin/2 (so the list stays valid without watching it) nor reach a wall.
+    /// `mid_step`: the velocities are the half-step ones of a step whose closing half-kick is still due.
+    fn free_grains(&mut self, mid_step: bool) {
+        if !self.params.ballistic_grains
+            || !self.drive.finished(self.step)
+            || self.damping > 0.0
+            || !self.external.is_empty()
+        {
+            return;
+        }
+        let nl = &self.nlist;
+        let (dt, g, c) = (self.params.dt, self.params.gravity, &self.cell);
+        let half_skin = 0.5 * self.params.skin;
+        let gravity = Vector3::new(0.0, 0.0, -MASS * g);
+        let kick = if mid_step { 0.5 * dt } else { 0.0 };
+        let mut n_free = 0;
+        for (i, ((f, k), l)) in self
+            .free
+            .iter_mut()
+            .zip(&self.kin)
+            .zip(&mut self.loads)
+            .enumerate()
+        {
+            let listed = nl.row_start[i] != nl.row_start[i + 1] || nl.rev_start[i] != nl.rev_start[i + 1];
+            if listed || self.sleepers[i].asleep || self.walls[i].overlap.iter().any(|&o| o > 0.0) {
+                continue;
+            }
+            // The velocity at the step: the closing half-kick is gravity's alone.
+            let v = k.v + gravity * (kick / MASS);
+            // |Δx| ≤ |v| t + g t²/2 reaches skin/2 at this t.
+            let speed = v.norm();
+            let mut t = if g > 0.0 {
+                ((speed * speed + 2.0 * g * half_skin).sqrt() - speed) / g
+            } else {
+                half_skin / speed
+            };
+            t = t.min(flight::linear_exit_time(k.x.x, v.x, RADIUS, c.width - RADIUS));
+            if c.has_front_back {
+                t = t.min(flight::linear_exit_time(k.x.y, v.y, RADIUS, c.thickness - RADIUS));
+            }
+            t = t.min(flight::fall_time(k.x.z, v.z, g, RADIUS));
+            // As the whole-cell jump: 0.999 of the time, less one step.
+            let steps = (0.999 * t / dt).floor() - 1.0;
+            // Also skips a NaN time (a grain at rest with no gravity).
+            if steps.is_nan() || steps < MIN_FREE as f64 {
+                continue;
+            }
+            *f = FreeSlot {
+                until: self.step + steps.min(1e15) as u64,
+                s0: self.step,
+                x0: k.x,
+                v0: v,
+            };
+            // Gravity alone acts on it: the load its first stepped half-kick after the window uses.
+            l.f = gravity;
+            l.t = Vector3::zeros();
+            n_free += 1;
+        }
+        self.n_free = n_free;
+    }
+
+    /// Ends every grain's free flight now: from here on each is stepped. Free flight is not part of a
+    /// snapshot; `settle` and the tap cycle end with this, so the states they leave are snapshots whole.
+    pub fn end_free_flight(&mut self) {
+        self.release_free(false);
+    }
+
+    /// Grain-steps not integrated because the grain was in free flight (`Params::ballistic_grains`).
+    pub fn free_grain_steps(&self) -> u64 {
+        self.free_steps
     }
 
     fn consts(&self, update_history: bool) -> StepConsts {
@@ -498,84 +766,172 @@ impl Engine {
             z_cell: self.drive.z(self.step, self.params.dt),
             v_cell: self.drive.velocity(self.step, self.params.dt),
             damping: self.damping,
+            sleep: self.sleep.filter(|_| self.drive.finished(self.step)),
+            skip_sleeping: !self.all_pairs,
+            any_free: self.n_free > 0,
         }
     }
 
     /// Evaluates all forces and torques at the current state (no kick). Returns the largest overlap.
     /// `update_history = false` leaves the tangential histories as they are (set-up of a run).
     pub fn compute_forces(&mut self, update_history: bool) -> f64 {
-        let c = self.consts(update_history);
+        let c = StepConsts {
+            sleep: None,
+            skip_sleeping: false,
+            ..self.consts(update_history)
+        };
         let a = self.pair_forces(&c);
-        let b = self.grain_pass(&c, false);
+        let (b, _) = self.grain_pass(&c, false);
+        self.all_pairs = false;
         a.max(b)
     }
 
     fn pair_forces(&mut self, c: &StepConsts) -> f64 {
         let kin = &self.kin;
+        let sl = &self.sleepers;
         let pairs = &mut self.nlist.pairs;
         match &self.pool {
-            None => pair_kernel(pairs, kin, c),
+            None => pair_kernel(pairs, kin, sl, c),
             Some(pool) => pool.install(|| {
                 pairs
                     .par_chunks_mut(PAIR_CHUNK)
-                    .map(|ch| pair_kernel(ch, kin, c))
+                    .map(|ch| pair_kernel(ch, kin, sl, c))
                     .reduce(|| 0.0, f64::max)
             }),
         }
     }
 
-    /// Walls, sum of pair forces, gravity; then the closing half-kick if `kick`.
-    fn grain_pass(&mut self, c: &StepConsts, kick: bool) -> f64 {
+    /// Walls, sum of pair forces, gravity; then the closing half-kick if `kick`. Returns the largest
+    /// overlap and whether a sleeping grain woke.
+    fn grain_pass(&mut self, c: &StepConsts, kick: bool) -> (f64, bool) {
         let nl = &self.nlist;
         let ext = &self.external;
         let (kin, loads, walls) = (&mut self.kin, &mut self.loads, &mut self.walls);
+        let sl = &mut self.sleepers;
+        let free = &self.free;
+        let max_or = |a: (f64, bool), b: (f64, bool)| (a.0.max(b.0), a.1 || b.1);
         match &self.pool {
-            None => grain_kernel(0, kin, loads, walls, nl, ext, c, kick),
+            None => grain_kernel(0, kin, loads, walls, sl, free, nl, ext, c, kick),
             Some(pool) => pool.install(|| {
                 kin.par_chunks_mut(GRAIN_CHUNK)
                     .zip(loads.par_chunks_mut(GRAIN_CHUNK))
                     .zip(walls.par_chunks_mut(GRAIN_CHUNK))
+                    .zip(sl.par_chunks_mut(GRAIN_CHUNK))
                     .enumerate()
-                    .map(|(k, ((a, b), w))| grain_kernel(k * GRAIN_CHUNK, a, b, w, nl, ext, c, kick))
-                    .reduce(|| 0.0, f64::max)
+                    .map(|(k, (((a, b), w), s))| {
+                        grain_kernel(k * GRAIN_CHUNK, a, b, w, s, free, nl, ext, c, kick)
+                    })
+                    .reduce(|| (0.0, false), max_or)
             }),
         }
     }
 
-    fn drift(&mut self) -> (f64, bool) {
+    /// Returns the largest squared displacement, whether the state is finite, and the grains still free.
+    fn drift(&mut self) -> (f64, bool, usize) {
         let dt = self.params.dt;
         let planar = self.params.model == Model::Planar;
         let refs = &self.nlist.reference;
-        let (kin, loads) = (&mut self.kin, &self.loads);
-        let max_pair = |a: (f64, bool), b: (f64, bool)| (a.0.max(b.0), a.1 && b.1);
+        let (kin, loads, sl) = (&mut self.kin, &self.loads, &self.sleepers);
+        let max_pair = |a: (f64, bool, usize), b: (f64, bool, usize)| (a.0.max(b.0), a.1 && b.1, a.2 + b.2);
+        let free = &mut self.free;
+        let d = DriftConsts {
+            dt,
+            planar,
+            step: self.step,
+            gravity: self.params.gravity,
+            any_free: self.n_free > 0,
+            any_asleep: self.n_asleep > 0,
+        };
         match &self.pool {
-            None => drift_kernel(kin, loads, refs, dt, planar),
+            None => drift_kernel(kin, loads, refs, sl, free, &d),
             Some(pool) => pool.install(|| {
                 kin.par_chunks_mut(GRAIN_CHUNK)
                     .zip(loads.par_chunks(GRAIN_CHUNK))
                     .zip(refs.par_chunks(GRAIN_CHUNK))
-                    .map(|((k, l), r)| drift_kernel(k, l, r, dt, planar))
-                    .reduce(|| (0.0, true), max_pair)
+                    .zip(sl.par_chunks(GRAIN_CHUNK))
+                    .zip(free.par_chunks_mut(GRAIN_CHUNK))
+                    .map(|((((k, l), r), s), f)| drift_kernel(k, l, r, s, f, &d))
+                    .reduce(|| (0.0, true, 0), max_pair)
             }),
         }
+    }
+
+    /// Puts every quiet grain to sleep (at rest, force below the wake threshold) if `fall_asleep`, and
+    /// re-derives which grains must be evaluated: the awake ones and the sleeping ones with an awake listed
+    /// neighbour. Returns whether a grain fell asleep.
+    fn update_sleep(&mut self, rule: &SleepRule, fall_asleep: bool) -> bool {
+        let fw2 = rule.wake_force * rule.wake_force;
+        let mut n_asleep = 0;
+        let mut fell = false;
+        for ((s, k), l) in self.sleepers.iter_mut().zip(&mut self.kin).zip(&self.loads) {
+            if fall_asleep
+                && !s.asleep
+                && s.quiet >= rule.steps
+                && l.f.norm_squared() <= fw2
+                && (l.t / RADIUS).norm_squared() <= fw2
+            {
+                s.asleep = true;
+                k.v = Vector3::zeros();
+                k.w = Vector3::zeros();
+                fell = true;
+            }
+            s.active = !s.asleep;
+            n_asleep += usize::from(s.asleep);
+        }
+        self.n_asleep = n_asleep;
+        for p in &self.nlist.pairs {
+            let (i, j) = (p.i as usize, p.j as usize);
+            if self.sleepers[i].asleep != self.sleepers[j].asleep {
+                self.sleepers[i].active = true;
+                self.sleepers[j].active = true;
+            }
+        }
+        fell
     }
 
     /// One velocity-Verlet step. Errors (naming grains, step and time) on a non-finite state or an overlap
     /// above `max_overlap`.
     pub fn step(&mut self) -> Result<()> {
-        let (max_disp_sq, finite) = self.drift();
+        let r = self.advance();
+        self.sync_free();
+        r
+    }
+
+    /// One step, leaving free grains' states at their last sync (see `sync_free`).
+    fn advance(&mut self) -> Result<()> {
+        let (max_disp_sq, finite, still_free) = self.drift();
+        self.free_steps += still_free as u64;
+        self.n_free = still_free;
         self.step += 1;
         if !finite {
             return Err(self.non_finite_error());
         }
-        if self.nlist.needs_rebuild(max_disp_sq) {
-            self.rebuild();
+        let rebuilt = self.nlist.needs_rebuild(max_disp_sq);
+        if rebuilt {
+            self.release_free(true);
+            self.build_list();
+            self.free_grains(true);
         }
         let c = self.consts(true);
+        if let Some(rule) = &c.sleep {
+            if rebuilt {
+                // Pair indices changed: the active set is re-derived from the new list.
+                self.update_sleep(rule, false);
+            }
+            self.slept += self.n_asleep as u64;
+        }
         let a = self.pair_forces(&c);
-        let b = self.grain_pass(&c, true);
+        let (b, woke) = self.grain_pass(&c, true);
+        self.all_pairs = false;
         if a.max(b) > self.params.max_overlap || !(a.is_finite() && b.is_finite()) {
             return Err(self.overlap_error());
+        }
+        if let Some(rule) = &c.sleep {
+            let due = self.step.is_multiple_of(SLEEP_EVERY);
+            if (woke || due) && self.update_sleep(rule, due) {
+                // Evaluate everything once at rest, so the forces kept from now on are the static ones.
+                self.all_pairs = true;
+            }
         }
         Ok(())
     }
@@ -593,10 +949,12 @@ impl Engine {
                 self.jump(k);
             }
         }
-        while self.step < end {
-            self.step()?;
+        let mut r = Ok(());
+        while self.step < end && r.is_ok() {
+            r = self.advance();
         }
-        Ok(())
+        self.sync_free();
+        r
     }
 
     /// Whole steps of contact-free flight ahead: 0 unless the cell is at rest, no contact is open and no
@@ -649,6 +1007,7 @@ impl Engine {
     /// `k` steps of free flight at once: the velocity-Verlet result for a constant force, exactly; then a
     /// fresh neighbour list (no contact is open, so no history is lost).
     fn jump(&mut self, k: u64) {
+        self.release_free(false);
         let t = k as f64 * self.params.dt;
         let planar = self.params.model == Model::Planar;
         for (g, l) in self.kin.iter_mut().zip(&self.loads) {
@@ -663,6 +1022,7 @@ impl Engine {
         self.jumped += k;
         self.rebuild();
         self.compute_forces(false);
+        self.free_grains(false);
     }
 
     fn non_finite_error(&self) -> Error {
@@ -765,31 +1125,36 @@ fn check_initial(kin: &[Kinematics], cell: &Cell) -> Result<()> {
 
 /// Contact forces of a run of pairs; returns the largest overlap. With AVX2 (checked at run time, and
 /// cached) the lanes are one 256-bit instruction each; without, two SSE2 ones. The bits are the same.
-fn pair_kernel(pairs: &mut [PairSlot], kin: &[Kinematics], c: &StepConsts) -> f64 {
+fn pair_kernel(pairs: &mut [PairSlot], kin: &[Kinematics], sl: &[SleepSlot], c: &StepConsts) -> f64 {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { pair_kernel_avx2(pairs, kin, c) };
+        return unsafe { pair_kernel_avx2(pairs, kin, sl, c) };
     }
-    pair_kernel_body(pairs, kin, c)
+    pair_kernel_body(pairs, kin, sl, c)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn pair_kernel_avx2(pairs: &mut [PairSlot], kin: &[Kinematics], c: &StepConsts) -> f64 {
-    pair_kernel_body(pairs, kin, c)
+fn pair_kernel_avx2(pairs: &mut [PairSlot], kin: &[Kinematics], sl: &[SleepSlot], c: &StepConsts) -> f64 {
+    pair_kernel_body(pairs, kin, sl, c)
 }
 
 /// Per block of pairs, two passes: the distance test over every listed pair (a contact that opened drops
 /// its history), then the contact law on the touching pairs, `LANES` at a time (module `lanes`: the same
-/// bits as one at a time).
+/// bits as one at a time). With sleeping grains, a pair of two sleeping grains keeps its slot: neither
+/// moved, so the law would give the same force.
 #[inline(always)]
-fn pair_kernel_body(pairs: &mut [PairSlot], kin: &[Kinematics], c: &StepConsts) -> f64 {
+fn pair_kernel_body(pairs: &mut [PairSlot], kin: &[Kinematics], sl: &[SleepSlot], c: &StepConsts) -> f64 {
     let mut max_overlap = 0.0f64;
     let mut touching = [0u32; PAIR_CHUNK];
+    let skip = c.sleep.is_some() && c.skip_sleeping;
     for block in pairs.chunks_mut(PAIR_CHUNK) {
         let mut nt = 0;
         for (k, p) in block.iter_mut().enumerate() {
+            if skip && sl[p.i as usize].asleep && sl[p.j as usize].asleep {
+                continue;
+            }
             let d = kin[p.i as usize].x - kin[p.j as usize].x;
             // Written as `pair_geometry` writes it, so a NaN distance counts as touching there and here.
             if d.norm_squared() >= DIAMETER * DIAMETER {
@@ -851,21 +1216,33 @@ fn grain_kernel(
     kin: &mut [Kinematics],
     loads: &mut [Loads],
     walls: &mut [WallSlots],
+    sleepers: &mut [SleepSlot],
+    free: &[FreeSlot],
     nl: &NeighborList,
     external: &[Vector3<f64>],
     c: &StepConsts,
     kick: bool,
-) -> f64 {
+) -> (f64, bool) {
     let mut max_overlap = 0.0f64;
+    let mut woke = false;
     let half = 0.5 * c.dt;
     let pairs = &nl.pairs;
-    for (k, ((g, load), ws)) in kin
+    for (k, (((g, load), ws), s)) in kin
         .iter_mut()
         .zip(loads.iter_mut())
         .zip(walls.iter_mut())
+        .zip(sleepers.iter_mut())
         .enumerate()
     {
+        if c.sleep.is_some() && c.skip_sleeping && s.asleep && !s.active {
+            // Nothing around it moved: its forces are those of the last evaluation.
+            continue;
+        }
         let i = offset + k;
+        if c.any_free && free[i].until > 0 {
+            // In free flight: gravity alone, applied on its parabola.
+            continue;
+        }
         let mut f = Vector3::new(0.0, 0.0, -MASS * c.gravity);
         if let Some(e) = external.get(i) {
             f += e;
@@ -898,6 +1275,16 @@ fn grain_kernel(
         max_overlap = acc.2;
         load.f = f;
         load.t = t;
+        if let Some(rule) = c.sleep.as_ref().filter(|_| s.asleep) {
+            let fw2 = rule.wake_force * rule.wake_force;
+            if f.norm_squared() <= fw2 && (t / RADIUS).norm_squared() <= fw2 {
+                continue;
+            }
+            // Pushed out of balance: awake from this step's half-kick on, starting from rest.
+            s.asleep = false;
+            s.quiet = 0;
+            woke = true;
+        }
         if kick {
             g.v += f * (half / MASS);
             g.w += t * (half / INERTIA);
@@ -907,8 +1294,13 @@ fn grain_kernel(
                 g.w.z = 0.0;
             }
         }
+        if let Some(rule) = &c.sleep {
+            let vs2 = rule.speed * rule.speed;
+            let quiet = g.v.norm_squared() < vs2 && (g.w * RADIUS).norm_squared() < vs2;
+            s.quiet = if quiet { s.quiet.saturating_add(1) } else { 0 };
+        }
     }
-    max_overlap
+    (max_overlap, woke)
 }
 
 /// The contact of grain `g` with wall `w`: adds its force and torque to `acc` = (force, torque, max overlap)
@@ -948,19 +1340,48 @@ fn wall_contact(
     }
 }
 
+/// What the drift needs besides the grains.
+struct DriftConsts {
+    dt: f64,
+    planar: bool,
+    /// Step counter before this step.
+    step: u64,
+    gravity: f64,
+    any_free: bool,
+    any_asleep: bool,
+}
+
 /// Opening half-kick and drift; returns the largest squared displacement since the last list build and
 /// whether the state stayed finite.
 fn drift_kernel(
     kin: &mut [Kinematics],
     loads: &[Loads],
     reference: &[Vector3<f64>],
-    dt: f64,
-    planar: bool,
-) -> (f64, bool) {
+    sleepers: &[SleepSlot],
+    free: &mut [FreeSlot],
+    d: &DriftConsts,
+) -> (f64, bool, usize) {
+    let (dt, planar) = (d.dt, d.planar);
     let half = 0.5 * dt;
     let mut max_sq = 0.0f64;
     let mut finite = true;
-    for ((g, l), r) in kin.iter_mut().zip(loads).zip(reference) {
+    let mut still_free = 0;
+    for ((((g, l), r), s), f) in kin.iter_mut().zip(loads).zip(reference).zip(sleepers).zip(free) {
+        if d.any_asleep && s.asleep {
+            // Frozen; it still counts for the list's displacement test.
+            max_sq = max_sq.max((g.x - r).norm_squared());
+            continue;
+        }
+        if d.any_free && f.until > 0 {
+            if f.until > d.step {
+                // On its parabola, within skin/2 of its place at the build by construction.
+                still_free += 1;
+                continue;
+            }
+            // The window ends: stepped again from its exact state now (its load is gravity).
+            (g.x, g.v) = f.at(d.step, dt, d.gravity);
+            f.until = 0;
+        }
         g.v += l.f * (half / MASS);
         g.w += l.t * (half / INERTIA);
         if planar {
@@ -974,7 +1395,7 @@ fn drift_kernel(
         finite &= d2 <= f64::MAX && g.w.norm_squared() <= f64::MAX;
         max_sq = max_sq.max(d2);
     }
-    (max_sq, finite)
+    (max_sq, finite, still_free)
 }
 
 #[cfg(test)]
@@ -1052,9 +1473,9 @@ mod tests {
             );
             // The dispatched kernel (AVX2 here when the CPU has it) and the plain build of the same body.
             let mut lanes = e.nlist.pairs.clone();
-            pair_kernel(&mut lanes, &kin, &c);
+            pair_kernel(&mut lanes, &kin, &e.sleepers, &c);
             let mut plain = e.nlist.pairs.clone();
-            pair_kernel_body(&mut plain, &kin, &c);
+            pair_kernel_body(&mut plain, &kin, &e.sleepers, &c);
             assert!(
                 bits(&lanes) == bits(&expected),
                 "lane kernel differs from the scalar law"

@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::engine::Engine;
+use super::engine::{Engine, SleepRule};
 use super::params::{DIAMETER, MASS, Model, Params, RADIUS};
 use crate::error::{Error, Result};
 
@@ -122,10 +122,27 @@ pub struct StaticCriterion {
     /// Translational kinetic energy per grain [m g d] below which the drag starts.
     #[serde(skip_serializing_if = "is_zero")]
     pub damping_below: f64,
+    /// Settle acceleration by sleeping grains (0 = off, the reference; `Engine::set_sleep`): from the end
+    /// of the cycle, a grain whose speed and rim speed stay below this [sqrt(g d)] for `sleep_steps`
+    /// steps is frozen, and wakes when the force on it exceeds `wake_force`. Once the criterion holds,
+    /// every grain is woken and the criterion must hold again, so the stored state is static by the same
+    /// test as the reference. Its effect on the observables is measured by `tapas levers`.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub sleep_speed: f64,
+    /// Quiet steps before a grain sleeps.
+    #[serde(skip_serializing_if = "is_zero_u32")]
+    pub sleep_steps: u32,
+    /// Force [m g] (and torque / (d/2)) above which a sleeping grain wakes.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub wake_force: f64,
 }
 
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
+}
+
+fn is_zero_u32(x: &u32) -> bool {
+    *x == 0
 }
 
 impl Default for StaticCriterion {
@@ -139,11 +156,23 @@ impl Default for StaticCriterion {
             min_support: 0.9,
             damping: 0.0,
             damping_below: 0.0,
+            sleep_speed: 0.0,
+            sleep_steps: 0,
+            wake_force: 0.0,
         }
     }
 }
 
 impl StaticCriterion {
+    /// The sleep rule of `sleep_speed`, `sleep_steps`, `wake_force` (None when off).
+    pub fn sleep_rule(&self) -> Option<SleepRule> {
+        (self.sleep_speed > 0.0).then_some(SleepRule {
+            speed: self.sleep_speed,
+            steps: self.sleep_steps,
+            wake_force: self.wake_force,
+        })
+    }
+
     /// Whether the current state passes one phase-1 check: cell at rest, translational kinetic energy below
     /// the threshold and the weight carried by the walls.
     pub fn holds(&self, engine: &Engine) -> bool {
@@ -242,6 +271,33 @@ fn damped_static(
     Ok((s0 + s1 + s2, ok))
 }
 
+/// Phase 1 with sleeping grains (`StaticCriterion::sleep_speed`): asleep-capable until the phase-1 test
+/// (and, with `include_rotation`, the total-energy test) holds; then every grain awake until the phase-1
+/// test holds again.
+fn slept_static(
+    engine: &mut Engine,
+    c: &StaticCriterion,
+    rule: SleepRule,
+    max_steps: u64,
+    observe: &mut impl FnMut(&Engine),
+) -> Result<(u64, bool)> {
+    engine.set_sleep(Some(rule));
+    let slept = run_until(engine, c, max_steps, observe, |e| {
+        if c.include_rotation {
+            c.holds_total(e)
+        } else {
+            c.holds(e)
+        }
+    });
+    engine.set_sleep(None);
+    let (s0, ok) = slept?;
+    if !ok {
+        return Ok((s0, false));
+    }
+    let (s1, ok) = run_until(engine, c, max_steps - s0, observe, |e| c.holds(e))?;
+    Ok((s0 + s1, ok))
+}
+
 /// Integrates until the static criterion holds (phase 1, at most `max_steps`), then, if asked, until the
 /// rotational energy has decayed too (phase 2, at most `rotation_grace_steps`). `observe` is called at every
 /// check (e.g. for the flight's maximum height).
@@ -249,10 +305,24 @@ pub fn settle(
     engine: &mut Engine,
     criterion: &StaticCriterion,
     max_steps: u64,
+    observe: impl FnMut(&Engine),
+) -> Result<SettleOutcome> {
+    let out = settle_phases(engine, criterion, max_steps, observe);
+    // The stored state has no grain in free flight, so a snapshot of it continues exactly.
+    engine.end_free_flight();
+    out
+}
+
+fn settle_phases(
+    engine: &mut Engine,
+    criterion: &StaticCriterion,
+    max_steps: u64,
     mut observe: impl FnMut(&Engine),
 ) -> Result<SettleOutcome> {
     let (steps_static, reached) = if criterion.damping > 0.0 {
         damped_static(engine, criterion, max_steps, &mut observe)?
+    } else if let Some(rule) = criterion.sleep_rule() {
+        slept_static(engine, criterion, rule, max_steps, &mut observe)?
     } else {
         run_until(engine, criterion, max_steps, &mut observe, |e| criterion.holds(e))?
     };

@@ -60,6 +60,11 @@ pub struct Params {
     /// the same trajectory up to rounding, fewer steps after strong taps.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub ballistic: bool,
+    /// The same per grain, with the cell at rest: a grain with no listed neighbour moves on its parabola,
+    /// computed from its state at the list build and not stepped, until the next build or until it could
+    /// reach a wall (module `flight`). The same trajectory up to rounding; cheaper flight after strong taps.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub ballistic_grains: bool,
 }
 
 /// Grain diameter (the unit of length).
@@ -88,6 +93,7 @@ impl Default for Params {
             gravity: 1.0,
             max_overlap: 0.1,
             ballistic: false,
+            ballistic_grains: false,
         }
     }
 }
