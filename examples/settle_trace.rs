@@ -7,8 +7,12 @@ use tapas::sim::{Engine, Params};
 fn main() {
     let args: Vec<f64> = std::env::args().skip(1).map(|a| a.parse().unwrap()).collect();
     let (width, n, gamma) = (args[0], args[1] as usize, args[2]);
+    // A fourth argument 1: ballistic flight, whole cell and per grain.
+    let free = args.get(3).is_some_and(|&a| a > 0.0);
     let params = Params {
         width,
+        ballistic: free,
+        ballistic_grains: free,
         ..Params::default()
     };
     let c = StaticCriterion::default();
@@ -17,6 +21,7 @@ fn main() {
     settle(&mut e, &c, 3_000_000, |_| {}).unwrap();
     e.stop_drive();
     let tap = TapConfig::default();
+    let t0 = std::time::Instant::now();
     for k in 0..2 {
         let s0 = e.step_index();
         run_cycle(&mut e, tap.amplitude(gamma), tap.omega()).unwrap();
@@ -41,7 +46,7 @@ fn main() {
                     listed[p.j as usize] = true;
                 }
                 let lone = listed.iter().filter(|&&l| !l).count() as f64 / e.len() as f64;
-                println!("tap {k} step {s} lone {lone:.2} contacts {nc} ke_t {:.3e} ke_r {:.3e} vmax {:.3e} support {:.3} zcm {:.4} quiet(1e-2,1e-3,1e-4) {:.2} {:.2} {:.2}", ke.translational, ke.rotational, vmax, c.support(e), e.center_of_mass_z(), quiet(1e-2), quiet(1e-3), quiet(1e-4));
+                println!("{:.2} s tap {k} step {s} free grain-steps {} lone {lone:.2} contacts {nc} ke_t {:.3e} ke_r {:.3e} vmax {:.3e} support {:.3} zcm {:.4} quiet(1e-2,1e-3,1e-4) {:.2} {:.2} {:.2}", t0.elapsed().as_secs_f64(), e.free_grain_steps(), ke.translational, ke.rotational, vmax, c.support(e), e.center_of_mass_z(), quiet(1e-2), quiet(1e-3), quiet(1e-4));
             }
         }).unwrap();
         e.stop_drive();

@@ -788,6 +788,7 @@ fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
         let plain = engine.params().clone();
         let jumps = crate::sim::Params {
             ballistic: true,
+            ballistic_grains: true,
             ..plain.clone()
         };
         let (lmp, (reference, quick)) = pool.install(|| {
@@ -802,7 +803,7 @@ fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
                         || {
                             (!a.no_fast).then(|| {
                                 let label =
-                                    "tapas, paper.toml settle: translational KE < 1e-5, ballistic flight";
+                                    "tapas, paper.toml settle: translational KE < 1e-5, ballistic flight (cell and grains)";
                                 tapas_taps(&engine, &jumps, &a.gammas, a.taps, &fast, label)
                             })
                         },

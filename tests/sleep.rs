@@ -170,3 +170,45 @@ fn a_sleeping_grain_wakes_when_a_neighbour_hits_it_and_the_cycle_wakes_all() {
     assert_eq!(e.sleeping(), 0);
     assert!(e.sleep_slots().iter().all(|s| !s.asleep));
 }
+
+#[test]
+fn a_snapshot_between_taps_continues_exactly_with_sleeping_and_free_flight() {
+    // Both accelerations on, strong taps (grains fly free after the cycle, then sleep in the settle). A
+    // checkpoint is a snapshot after a settle: restoring it must continue bit for bit.
+    let base = settled(params(Model::Quasi2d, 8.3), 150, 5, 1_500_000);
+    let p = tapas::sim::Params {
+        ballistic: true,
+        ballistic_grains: true,
+        ..base.params().clone()
+    };
+    let crit = StaticCriterion {
+        include_rotation: false,
+        ke_threshold: 1e-5,
+        ..sleeping_criterion()
+    };
+    let w = omega();
+    let tap = |e: &mut Engine| {
+        run_cycle(e, 16.0 / (w * w), w).unwrap();
+        let out = settle(e, &crit, 2_000_000, |_| {}).unwrap();
+        assert!(out.reached);
+    };
+    let mut straight = Engine::from_snapshot(p.clone(), &base.snapshot(), 1).unwrap();
+    tap(&mut straight);
+    let mid = straight.snapshot();
+    tap(&mut straight);
+    tap(&mut straight);
+    let mut resumed = Engine::from_snapshot(p, &mid, 2).unwrap();
+    tap(&mut resumed);
+    tap(&mut resumed);
+    eprintln!(
+        "free grain-steps {}, slept grain-steps {}",
+        straight.free_grain_steps(),
+        straight.slept_grain_steps()
+    );
+    assert!(straight.free_grain_steps() > 0 && straight.slept_grain_steps() > 0);
+    assert_eq!(straight.step_index(), resumed.step_index());
+    assert!(
+        state_bits(&straight) == state_bits(&resumed),
+        "the restored run diverged"
+    );
+}

@@ -264,6 +264,8 @@ pub fn commented_default() -> String {
         "# tapas run configuration: one realization of the tap ramp (reduced units m = g = d = 1).\n\
          # n_grains: N; seed: initial placement; threads: force-loop threads (results do not depend on it).\n\
          # [model]: cell and contact law (paper Sec. II; model = \"quasi2d\" or \"planar\").\n\
+         #        Opt-in: ballistic = true jumps contact-free flight of the whole cell in exact parabolic\n\
+         #        updates; ballistic_grains = true does so per grain without listed neighbours.\n\
          # [tap]: descending Γ ramp, taps per Γ, tap frequency [Hz], physical diameter d_phys [m] (sets ω),\n\
          #        step cap of a settle (a tap hitting it is flagged in taps.parquet).\n\
          # [static]: static criterion: mean translational KE per grain < ke_threshold at `confirmations`\n\
