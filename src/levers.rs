@@ -135,7 +135,8 @@ impl LeversParams {
 }
 
 /// The default settle variants: the reference, the translational-only criterion, thresholds 1e-5 and 1e-7,
-/// ballistic flight, translational only with ballistic flight (with threshold 1e-6 and 1e-5), and the drag.
+/// ballistic flight (whole cell, and per grain), translational only with ballistic flight (with threshold
+/// 1e-6 and 1e-5), sleeping grains (three rules, and on top of the `paper.toml` settle), and the drag.
 pub fn default_settles() -> Vec<SettleVariant> {
     let r = StaticCriterion::default();
     let mk = |name: &str, criterion: StaticCriterion, ballistic: bool| SettleVariant {
@@ -209,6 +210,16 @@ pub fn default_settles() -> Vec<SettleVariant> {
                 sleep_speed: 1e-3,
                 sleep_steps: 500,
                 wake_force: 0.3,
+                ..r
+            },
+            false,
+        ),
+        mk(
+            "sleep v 1e-3, 500 steps, wake 0.1",
+            StaticCriterion {
+                sleep_speed: 1e-3,
+                sleep_steps: 500,
+                wake_force: 0.1,
                 ..r
             },
             false,

@@ -325,4 +325,31 @@ mod tests {
             .to_string();
         assert!(e.contains("unknown field `widht`"), "{e}");
     }
+
+    #[test]
+    fn a_sleep_rule_needs_its_steps_and_wake_force_and_no_drag() {
+        let err = |text: &str| RunConfig::from_toml(text, "run.toml").unwrap_err().to_string();
+        assert_eq!(
+            err("[static]\nsleep_speed = 1e-3\nwake_force = 0.3\n"),
+            "parameter `static.sleep_steps` = 0 is invalid: allowed >= 1 when sleep_speed > 0"
+        );
+        assert_eq!(
+            err("[static]\nsleep_speed = 1e-3\nsleep_steps = 500\n"),
+            "parameter `static.wake_force` = 0 is invalid: allowed > 0 when sleep_speed > 0"
+        );
+        let both = "[static]\nsleep_speed = 1e-3\nsleep_steps = 500\nwake_force = 0.3\n\
+                    damping = 5.0\ndamping_below = 1e-3\n";
+        assert!(
+            err(both).starts_with("parameter `static.sleep_speed`"),
+            "{}",
+            err(both)
+        );
+        let ok = "[model]\nballistic_grains = true\n[static]\nsleep_speed = 1e-3\nsleep_steps = 500\nwake_force = 0.3\n";
+        let c = RunConfig::from_toml(ok, "run.toml").unwrap();
+        assert!(c.model.ballistic_grains);
+        assert_eq!(c.static_criterion.sleep_rule().unwrap().steps, 500);
+        // The resolved run.toml keeps them, and a default one does not mention them.
+        assert_eq!(RunConfig::from_toml(&c.to_toml(), "again").unwrap(), c);
+        assert!(!RunConfig::default().to_toml().contains("sleep"));
+    }
 }

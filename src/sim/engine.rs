@@ -810,17 +810,21 @@ impl Engine {
         let sl = &mut self.sleepers;
         let free = &self.free;
         let max_or = |a: (f64, bool), b: (f64, bool)| (a.0.max(b.0), a.1 || b.1);
+        // The plain build of the kernel carries none of the sleeping and free-flight tests.
+        let kernel = if c.sleep.is_some() || c.any_free {
+            grain_kernel::<true>
+        } else {
+            grain_kernel::<false>
+        };
         match &self.pool {
-            None => grain_kernel(0, kin, loads, walls, sl, free, nl, ext, c, kick),
+            None => kernel(0, kin, loads, walls, sl, free, nl, ext, c, kick),
             Some(pool) => pool.install(|| {
                 kin.par_chunks_mut(GRAIN_CHUNK)
                     .zip(loads.par_chunks_mut(GRAIN_CHUNK))
                     .zip(walls.par_chunks_mut(GRAIN_CHUNK))
                     .zip(sl.par_chunks_mut(GRAIN_CHUNK))
                     .enumerate()
-                    .map(|(k, (((a, b), w), s))| {
-                        grain_kernel(k * GRAIN_CHUNK, a, b, w, s, free, nl, ext, c, kick)
-                    })
+                    .map(|(k, (((a, b), w), s))| kernel(k * GRAIN_CHUNK, a, b, w, s, free, nl, ext, c, kick))
                     .reduce(|| (0.0, false), max_or)
             }),
         }
@@ -842,15 +846,20 @@ impl Engine {
             any_free: self.n_free > 0,
             any_asleep: self.n_asleep > 0,
         };
+        let kernel = if d.any_free || d.any_asleep {
+            drift_kernel::<true>
+        } else {
+            drift_kernel::<false>
+        };
         match &self.pool {
-            None => drift_kernel(kin, loads, refs, sl, free, &d),
+            None => kernel(kin, loads, refs, sl, free, &d),
             Some(pool) => pool.install(|| {
                 kin.par_chunks_mut(GRAIN_CHUNK)
                     .zip(loads.par_chunks(GRAIN_CHUNK))
                     .zip(refs.par_chunks(GRAIN_CHUNK))
                     .zip(sl.par_chunks(GRAIN_CHUNK))
                     .zip(free.par_chunks_mut(GRAIN_CHUNK))
-                    .map(|((((k, l), r), s), f)| drift_kernel(k, l, r, s, f, &d))
+                    .map(|((((k, l), r), s), f)| kernel(k, l, r, s, f, &d))
                     .reduce(|| (0.0, true, 0), max_pair)
             }),
         }
@@ -1211,7 +1220,7 @@ fn contact_lanes(block: &mut [PairSlot], group: &[u32], kin: &[Kinematics], c: &
 /// Per grain: wall contacts, the fixed-order sum of its pair forces, gravity, external force; then the
 /// closing half-kick if `kick`. `offset` is the id of the first grain of the chunk.
 #[allow(clippy::too_many_arguments)]
-fn grain_kernel(
+fn grain_kernel<const OPT: bool>(
     offset: usize,
     kin: &mut [Kinematics],
     loads: &mut [Loads],
@@ -1227,21 +1236,23 @@ fn grain_kernel(
     let mut woke = false;
     let half = 0.5 * c.dt;
     let pairs = &nl.pairs;
-    for (k, (((g, load), ws), s)) in kin
+    for (k, ((g, load), ws)) in kin
         .iter_mut()
         .zip(loads.iter_mut())
         .zip(walls.iter_mut())
-        .zip(sleepers.iter_mut())
         .enumerate()
     {
-        if c.sleep.is_some() && c.skip_sleeping && s.asleep && !s.active {
-            // Nothing around it moved: its forces are those of the last evaluation.
-            continue;
-        }
         let i = offset + k;
-        if c.any_free && free[i].until > 0 {
-            // In free flight: gravity alone, applied on its parabola.
-            continue;
+        if OPT {
+            let s = &sleepers[k];
+            if c.sleep.is_some() && c.skip_sleeping && s.asleep && !s.active {
+                // Nothing around it moved: its forces are those of the last evaluation.
+                continue;
+            }
+            if c.any_free && free[i].until > 0 {
+                // In free flight: gravity alone, applied on its parabola.
+                continue;
+            }
         }
         let mut f = Vector3::new(0.0, 0.0, -MASS * c.gravity);
         if let Some(e) = external.get(i) {
@@ -1275,7 +1286,8 @@ fn grain_kernel(
         max_overlap = acc.2;
         load.f = f;
         load.t = t;
-        if let Some(rule) = c.sleep.as_ref().filter(|_| s.asleep) {
+        if let Some(rule) = c.sleep.as_ref().filter(|_| OPT && sleepers[k].asleep) {
+            let s = &mut sleepers[k];
             let fw2 = rule.wake_force * rule.wake_force;
             if f.norm_squared() <= fw2 && (t / RADIUS).norm_squared() <= fw2 {
                 continue;
@@ -1294,9 +1306,10 @@ fn grain_kernel(
                 g.w.z = 0.0;
             }
         }
-        if let Some(rule) = &c.sleep {
+        if let Some(rule) = c.sleep.as_ref().filter(|_| OPT) {
             let vs2 = rule.speed * rule.speed;
             let quiet = g.v.norm_squared() < vs2 && (g.w * RADIUS).norm_squared() < vs2;
+            let s = &mut sleepers[k];
             s.quiet = if quiet { s.quiet.saturating_add(1) } else { 0 };
         }
     }
@@ -1353,7 +1366,7 @@ struct DriftConsts {
 
 /// Opening half-kick and drift; returns the largest squared displacement since the last list build and
 /// whether the state stayed finite.
-fn drift_kernel(
+fn drift_kernel<const OPT: bool>(
     kin: &mut [Kinematics],
     loads: &[Loads],
     reference: &[Vector3<f64>],
@@ -1366,13 +1379,14 @@ fn drift_kernel(
     let mut max_sq = 0.0f64;
     let mut finite = true;
     let mut still_free = 0;
-    for ((((g, l), r), s), f) in kin.iter_mut().zip(loads).zip(reference).zip(sleepers).zip(free) {
-        if d.any_asleep && s.asleep {
+    for (k, ((g, l), r)) in kin.iter_mut().zip(loads).zip(reference).enumerate() {
+        if OPT && d.any_asleep && sleepers[k].asleep {
             // Frozen; it still counts for the list's displacement test.
             max_sq = max_sq.max((g.x - r).norm_squared());
             continue;
         }
-        if d.any_free && f.until > 0 {
+        if OPT && d.any_free && free[k].until > 0 {
+            let f = &mut free[k];
             if f.until > d.step {
                 // On its parabola, within skin/2 of its place at the build by construction.
                 still_free += 1;
