@@ -493,7 +493,7 @@ impl Engine {
         if self.free[i].until > 0 {
             // Its state is current (synced after every run); it is stepped from now on.
             self.free[i].until = 0;
-            self.n_free -= 1;
+            self.n_free = self.n_free.saturating_sub(1);
         }
         if self.sleepers[i].asleep {
             self.sleepers[i] = SleepSlot::default();
