@@ -1135,18 +1135,35 @@ fn check_initial(kin: &[Kinematics], cell: &Cell) -> Result<()> {
 /// Contact forces of a run of pairs; returns the largest overlap. With AVX2 (checked at run time, and
 /// cached) the lanes are one 256-bit instruction each; without, two SSE2 ones. The bits are the same.
 fn pair_kernel(pairs: &mut [PairSlot], kin: &[Kinematics], sl: &[SleepSlot], c: &StepConsts) -> f64 {
+    // Pairs of sleeping grains are skipped only by a build of its own, so the plain loop stays as it was.
+    let skip = c.sleep.is_some() && c.skip_sleeping;
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { pair_kernel_avx2(pairs, kin, sl, c) };
+        return unsafe {
+            if skip {
+                pair_kernel_avx2::<true>(pairs, kin, sl, c)
+            } else {
+                pair_kernel_avx2::<false>(pairs, kin, sl, c)
+            }
+        };
     }
-    pair_kernel_body(pairs, kin, sl, c)
+    if skip {
+        pair_kernel_body::<true>(pairs, kin, sl, c)
+    } else {
+        pair_kernel_body::<false>(pairs, kin, sl, c)
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn pair_kernel_avx2(pairs: &mut [PairSlot], kin: &[Kinematics], sl: &[SleepSlot], c: &StepConsts) -> f64 {
-    pair_kernel_body(pairs, kin, sl, c)
+fn pair_kernel_avx2<const SKIP: bool>(
+    pairs: &mut [PairSlot],
+    kin: &[Kinematics],
+    sl: &[SleepSlot],
+    c: &StepConsts,
+) -> f64 {
+    pair_kernel_body::<SKIP>(pairs, kin, sl, c)
 }
 
 /// Per block of pairs, two passes: the distance test over every listed pair (a contact that opened drops
@@ -1154,14 +1171,18 @@ fn pair_kernel_avx2(pairs: &mut [PairSlot], kin: &[Kinematics], sl: &[SleepSlot]
 /// bits as one at a time). With sleeping grains, a pair of two sleeping grains keeps its slot: neither
 /// moved, so the law would give the same force.
 #[inline(always)]
-fn pair_kernel_body(pairs: &mut [PairSlot], kin: &[Kinematics], sl: &[SleepSlot], c: &StepConsts) -> f64 {
+fn pair_kernel_body<const SKIP: bool>(
+    pairs: &mut [PairSlot],
+    kin: &[Kinematics],
+    sl: &[SleepSlot],
+    c: &StepConsts,
+) -> f64 {
     let mut max_overlap = 0.0f64;
     let mut touching = [0u32; PAIR_CHUNK];
-    let skip = c.sleep.is_some() && c.skip_sleeping;
     for block in pairs.chunks_mut(PAIR_CHUNK) {
         let mut nt = 0;
         for (k, p) in block.iter_mut().enumerate() {
-            if skip && sl[p.i as usize].asleep && sl[p.j as usize].asleep {
+            if SKIP && sl[p.i as usize].asleep && sl[p.j as usize].asleep {
                 continue;
             }
             let d = kin[p.i as usize].x - kin[p.j as usize].x;
@@ -1489,7 +1510,7 @@ mod tests {
             let mut lanes = e.nlist.pairs.clone();
             pair_kernel(&mut lanes, &kin, &e.sleepers, &c);
             let mut plain = e.nlist.pairs.clone();
-            pair_kernel_body(&mut plain, &kin, &e.sleepers, &c);
+            pair_kernel_body::<false>(&mut plain, &kin, &e.sleepers, &c);
             assert!(
                 bits(&lanes) == bits(&expected),
                 "lane kernel differs from the scalar law"
