@@ -139,21 +139,31 @@ impl LeversParams {
 /// 1e-6 and 1e-5), sleeping grains (three rules, and on top of the `paper.toml` settle), and the drag.
 pub fn default_settles() -> Vec<SettleVariant> {
     let r = StaticCriterion::default();
-    let mk = |name: &str, criterion: StaticCriterion, ballistic: bool| SettleVariant {
-        name: name.into(),
-        criterion,
-        ballistic,
-        ballistic_grains: false,
-    };
-    let per_grain = |name: &str, criterion: StaticCriterion| SettleVariant {
-        name: name.into(),
-        criterion,
-        ballistic: true,
-        ballistic_grains: true,
+    let variant =
+        |name: &str, criterion: StaticCriterion, ballistic: bool, ballistic_grains: bool| SettleVariant {
+            name: name.into(),
+            criterion,
+            ballistic,
+            ballistic_grains,
+        };
+    let mk =
+        |name: &str, criterion: StaticCriterion, ballistic: bool| variant(name, criterion, ballistic, false);
+    let per_grain = |name: &str, criterion: StaticCriterion| variant(name, criterion, true, true);
+    // Sleeping grains by a rule (speed, wake force; 500 quiet steps) on top of `base`.
+    let sleeping = |base: StaticCriterion, speed: f64, wake_force: f64| StaticCriterion {
+        sleep_speed: speed,
+        sleep_steps: 500,
+        wake_force,
+        ..base
     };
     let trans = StaticCriterion {
         include_rotation: false,
         ..r
+    };
+    // The criterion of the `paper.toml` settle: translational only, threshold 1e-5.
+    let paper = StaticCriterion {
+        ke_threshold: 1e-5,
+        ..trans
     };
     vec![
         mk("reference (KE 1e-6, trans+rot)", r, false),
@@ -176,73 +186,19 @@ pub fn default_settles() -> Vec<SettleVariant> {
         ),
         mk("ballistic flight", r, true),
         mk("translational only + ballistic", trans, true),
-        mk(
-            "translational only, KE 1e-5 + ballistic",
-            StaticCriterion {
-                ke_threshold: 1e-5,
-                ..trans
-            },
-            true,
-        ),
+        mk("translational only, KE 1e-5 + ballistic", paper, true),
         per_grain("ballistic flight, also per grain", r),
+        per_grain("translational only, KE 1e-5 + ballistic per grain", paper),
         per_grain(
-            "translational only, KE 1e-5 + ballistic per grain",
-            StaticCriterion {
-                ke_threshold: 1e-5,
-                ..trans
-            },
+            "translational only, KE 1e-5 + ballistic per grain + sleep v 1e-3",
+            sleeping(paper, 1e-3, 0.3),
         ),
-        SettleVariant {
-            name: "translational only, KE 1e-5 + ballistic per grain + sleep v 1e-3".into(),
-            criterion: StaticCriterion {
-                ke_threshold: 1e-5,
-                sleep_speed: 1e-3,
-                sleep_steps: 500,
-                wake_force: 0.3,
-                ..trans
-            },
-            ballistic: true,
-            ballistic_grains: true,
-        },
-        mk(
-            "sleep v 1e-3, 500 steps, wake 0.3",
-            StaticCriterion {
-                sleep_speed: 1e-3,
-                sleep_steps: 500,
-                wake_force: 0.3,
-                ..r
-            },
-            false,
-        ),
-        mk(
-            "sleep v 1e-3, 500 steps, wake 0.1",
-            StaticCriterion {
-                sleep_speed: 1e-3,
-                sleep_steps: 500,
-                wake_force: 0.1,
-                ..r
-            },
-            false,
-        ),
-        mk(
-            "sleep v 1e-2, 500 steps, wake 1",
-            StaticCriterion {
-                sleep_speed: 1e-2,
-                sleep_steps: 500,
-                wake_force: 1.0,
-                ..r
-            },
-            false,
-        ),
+        mk("sleep v 1e-3, 500 steps, wake 0.3", sleeping(r, 1e-3, 0.3), false),
+        mk("sleep v 1e-3, 500 steps, wake 0.1", sleeping(r, 1e-3, 0.1), false),
+        mk("sleep v 1e-2, 500 steps, wake 1", sleeping(r, 1e-2, 1.0), false),
         mk(
             "translational only, KE 1e-5 + ballistic + sleep v 1e-3",
-            StaticCriterion {
-                ke_threshold: 1e-5,
-                sleep_speed: 1e-3,
-                sleep_steps: 500,
-                wake_force: 0.3,
-                ..trans
-            },
+            sleeping(paper, 1e-3, 0.3),
             true,
         ),
         mk(

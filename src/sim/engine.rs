@@ -248,11 +248,6 @@ impl Engine {
             });
         }
         let planar = params.model == Model::Planar;
-        let cell = Cell {
-            width: params.width,
-            thickness: params.thickness,
-            has_front_back: !planar,
-        };
         let mut kin: Vec<Kinematics> = positions
             .iter()
             .map(|&x| Kinematics {
@@ -265,41 +260,12 @@ impl Engine {
                 k.x.y = 0.5 * params.thickness;
             }
         }
-        check_initial(&kin, &cell)?;
-        let pool = make_pool(threads)?;
-        let law = ContactLaw {
-            kn: params.kn,
-            kt: params.kt,
-            gamma_n: params.gamma_n,
-            gamma_t: params.gamma_t,
-            mu: params.mu,
-        };
+        check_initial(&kin, &cell_of(&params))?;
         let n = kin.len();
-        let mut engine = Engine {
-            nlist: NeighborList::new(DIAMETER + params.skin),
-            params,
-            law,
-            cell,
-            kin,
-            loads: vec![Loads::default(); n],
-            walls: vec![WallSlots::default(); n],
-            external: Vec::new(),
-            step: 0,
-            drive: Drive::Rest,
-            pool,
-            scratch: Vec::with_capacity(n),
-            damping: 0.0,
-            free_until: 0,
-            jumped: 0,
-            sleep: None,
-            sleepers: vec![SleepSlot::default(); n],
-            all_pairs: true,
-            slept: 0,
-            n_asleep: 0,
-            free: vec![FreeSlot::default(); n],
-            n_free: 0,
-            free_steps: 0,
-        };
+        let nlist = NeighborList::new(DIAMETER + params.skin);
+        let loads = vec![Loads::default(); n];
+        let walls = vec![WallSlots::default(); n];
+        let mut engine = Engine::assemble(params, kin, loads, walls, nlist, 0, Drive::Rest, threads)?;
         // Builds the neighbour list once; the first force evaluation uses it.
         engine.check_pair_overlaps()?;
         engine.compute_forces(false);
@@ -341,32 +307,43 @@ impl Engine {
                 snap.pairs.len()
             )));
         }
-        let planar = params.model == Model::Planar;
-        let cell = Cell {
-            width: params.width,
-            thickness: params.thickness,
-            has_front_back: !planar,
-        };
-        let law = ContactLaw {
-            kn: params.kn,
-            kt: params.kt,
-            gamma_n: params.gamma_n,
-            gamma_t: params.gamma_t,
-            mu: params.mu,
-        };
         let mut nlist = NeighborList::new(DIAMETER + params.skin);
         nlist.restore(snap.pairs.clone(), snap.reference.clone(), snap.builds);
+        let (kin, loads, walls) = (snap.kin.clone(), snap.loads.clone(), snap.walls.clone());
+        Engine::assemble(params, kin, loads, walls, nlist, snap.step, snap.drive, threads)
+    }
+
+    /// The engine of validated `params` and a consistent state: every setting off, every grain awake and
+    /// stepped (the common end of `new` and `from_snapshot`).
+    #[allow(clippy::too_many_arguments)]
+    fn assemble(
+        params: Params,
+        kin: Vec<Kinematics>,
+        loads: Vec<Loads>,
+        walls: Vec<WallSlots>,
+        nlist: NeighborList,
+        step: u64,
+        drive: Drive,
+        threads: usize,
+    ) -> Result<Engine> {
+        let n = kin.len();
         Ok(Engine {
+            law: ContactLaw {
+                kn: params.kn,
+                kt: params.kt,
+                gamma_n: params.gamma_n,
+                gamma_t: params.gamma_t,
+                mu: params.mu,
+            },
+            cell: cell_of(&params),
             params,
-            law,
-            cell,
-            kin: snap.kin.clone(),
-            loads: snap.loads.clone(),
-            walls: snap.walls.clone(),
+            kin,
+            loads,
+            walls,
             external: Vec::new(),
             nlist,
-            step: snap.step,
-            drive: snap.drive,
+            step,
+            drive,
             pool: make_pool(threads)?,
             scratch: Vec::with_capacity(n),
             damping: 0.0,
@@ -488,7 +465,7 @@ impl Engine {
         }
     }
 
-    /// Wakes grain i if it sleeps (it is about to be moved from outside).
+    /// Wakes grain i if it sleeps and ends its free flight (it is about to be moved from outside).
     fn wake(&mut self, i: usize) {
         if self.free[i].until > 0 {
             // Its state is current (synced after every run); it is stepped from now on.
@@ -501,11 +478,6 @@ impl Engine {
                 self.update_sleep(&rule, false);
             }
         }
-    }
-
-    /// The sleep rule set, if any.
-    pub fn sleep_rule(&self) -> Option<SleepRule> {
-        self.sleep
     }
 
     /// Sleep state of every grain.
@@ -557,7 +529,7 @@ impl Engine {
     pub fn start_tap(&mut self, amplitude: f64, omega: f64) {
         self.free_until = 0;
         self.release_free(false);
-        if self.sleepers.iter().any(|s| s.asleep) {
+        if self.n_asleep > 0 {
             self.set_sleep(self.sleep);
         }
         self.drive = Drive::tap(self.step, amplitude, omega, self.params.dt);
@@ -1081,6 +1053,15 @@ impl Engine {
             time: self.time(),
             what: format!("{} (limit {lim} d)", what.join("; ")),
         }
+    }
+}
+
+/// The cell of `params`: the front and back walls exist only in the quasi-2D model.
+fn cell_of(params: &Params) -> Cell {
+    Cell {
+        width: params.width,
+        thickness: params.thickness,
+        has_front_back: params.model != Model::Planar,
     }
 }
 

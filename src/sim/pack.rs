@@ -186,6 +186,16 @@ impl StaticCriterion {
         engine.kinetic_energy().total() < self.ke_threshold && self.holds(engine)
     }
 
+    /// The test that ends an accelerated stretch of a settle: phase 1, and with `include_rotation` phase 2
+    /// as well (the acceleration is removed once it holds, and phase 1 must hold again without it).
+    pub fn holds_final(&self, engine: &Engine) -> bool {
+        if self.include_rotation {
+            self.holds_total(engine)
+        } else {
+            self.holds(engine)
+        }
+    }
+
     /// Fraction of the bed's weight carried by the walls (base normal force plus the walls' vertical friction).
     pub fn support(&self, engine: &Engine) -> f64 {
         let loads = engine.wall_loads();
@@ -258,13 +268,7 @@ fn damped_static(
         return Ok((s0, false));
     }
     engine.set_damping(c.damping);
-    let damped = run_until(engine, c, max_steps - s0, observe, |e| {
-        if c.include_rotation {
-            c.holds_total(e)
-        } else {
-            c.holds(e)
-        }
-    });
+    let damped = run_until(engine, c, max_steps - s0, observe, |e| c.holds_final(e));
     engine.set_damping(0.0);
     let (s1, _) = damped?;
     let (s2, ok) = run_until(engine, c, max_steps - s0 - s1, observe, |e| c.holds(e))?;
@@ -282,13 +286,7 @@ fn slept_static(
     observe: &mut impl FnMut(&Engine),
 ) -> Result<(u64, bool)> {
     engine.set_sleep(Some(rule));
-    let slept = run_until(engine, c, max_steps, observe, |e| {
-        if c.include_rotation {
-            c.holds_total(e)
-        } else {
-            c.holds(e)
-        }
-    });
+    let slept = run_until(engine, c, max_steps, observe, |e| c.holds_final(e));
     engine.set_sleep(None);
     let (s0, ok) = slept?;
     if !ok {
