@@ -1234,6 +1234,48 @@ fn grain_kernel<const OPT: bool>(
     c: &StepConsts,
     kick: bool,
 ) -> (f64, bool) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe {
+            grain_kernel_avx2::<OPT>(offset, kin, loads, walls, sleepers, free, nl, external, c, kick)
+        };
+    }
+    grain_kernel_body::<OPT>(offset, kin, loads, walls, sleepers, free, nl, external, c, kick)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+fn grain_kernel_avx2<const OPT: bool>(
+    offset: usize,
+    kin: &mut [Kinematics],
+    loads: &mut [Loads],
+    walls: &mut [WallSlots],
+    sleepers: &mut [SleepSlot],
+    free: &[FreeSlot],
+    nl: &NeighborList,
+    external: &[Vector3<f64>],
+    c: &StepConsts,
+    kick: bool,
+) -> (f64, bool) {
+    grain_kernel_body::<OPT>(offset, kin, loads, walls, sleepers, free, nl, external, c, kick)
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn grain_kernel_body<const OPT: bool>(
+    offset: usize,
+    kin: &mut [Kinematics],
+    loads: &mut [Loads],
+    walls: &mut [WallSlots],
+    sleepers: &mut [SleepSlot],
+    free: &[FreeSlot],
+    nl: &NeighborList,
+    external: &[Vector3<f64>],
+    c: &StepConsts,
+    kick: bool,
+) -> (f64, bool) {
     let mut max_overlap = 0.0f64;
     let mut woke = false;
     let half = 0.5 * c.dt;
@@ -1369,6 +1411,36 @@ struct DriftConsts {
 /// Opening half-kick and drift; returns the largest squared displacement since the last list build and
 /// whether the state stayed finite.
 fn drift_kernel<const OPT: bool>(
+    kin: &mut [Kinematics],
+    loads: &[Loads],
+    reference: &[Vector3<f64>],
+    sleepers: &[SleepSlot],
+    free: &mut [FreeSlot],
+    d: &DriftConsts,
+) -> (f64, bool, usize) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { drift_kernel_avx2::<OPT>(kin, loads, reference, sleepers, free, d) };
+    }
+    drift_kernel_body::<OPT>(kin, loads, reference, sleepers, free, d)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn drift_kernel_avx2<const OPT: bool>(
+    kin: &mut [Kinematics],
+    loads: &[Loads],
+    reference: &[Vector3<f64>],
+    sleepers: &[SleepSlot],
+    free: &mut [FreeSlot],
+    d: &DriftConsts,
+) -> (f64, bool, usize) {
+    drift_kernel_body::<OPT>(kin, loads, reference, sleepers, free, d)
+}
+
+#[inline(always)]
+fn drift_kernel_body<const OPT: bool>(
     kin: &mut [Kinematics],
     loads: &[Loads],
     reference: &[Vector3<f64>],
