@@ -775,6 +775,8 @@ fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
     let fast = StaticCriterion {
         include_rotation: false,
         ke_threshold: 1e-5,
+        settle_dt: 3.5e-4,
+        settle_dt_below: 1e-3,
         ..StaticCriterion::default()
     };
     let pool = rayon::ThreadPoolBuilder::new()
@@ -803,7 +805,7 @@ fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
                         || {
                             (!a.no_fast).then(|| {
                                 let label =
-                                    "tapas, paper.toml settle: translational KE < 1e-5, ballistic flight (cell and grains)";
+                                    "tapas, paper.toml settle: translational KE < 1e-5, ballistic flight (cell and grains), step 3.5e-4 below KE 1e-3";
                                 tapas_taps(&engine, &jumps, &a.gammas, a.taps, &fast, label)
                             })
                         },

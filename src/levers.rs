@@ -136,7 +136,8 @@ impl LeversParams {
 
 /// The default settle variants: the reference, the translational-only criterion, thresholds 1e-5 and 1e-7,
 /// ballistic flight (whole cell, and per grain), translational only with ballistic flight (with threshold
-/// 1e-6 and 1e-5), sleeping grains (three rules, and on top of the `paper.toml` settle), and the drag.
+/// 1e-6 and 1e-5), sleeping grains (three rules, and on top of the `paper.toml` settle), a coarse settle
+/// step (two steps, two thresholds, and on top of the `paper.toml` settle), and the drag.
 pub fn default_settles() -> Vec<SettleVariant> {
     let r = StaticCriterion::default();
     let variant =
@@ -154,6 +155,12 @@ pub fn default_settles() -> Vec<SettleVariant> {
         sleep_speed: speed,
         sleep_steps: 500,
         wake_force,
+        ..base
+    };
+    // The coarse settle step `dt` once the translational energy per grain is below `below`.
+    let coarse = |base: StaticCriterion, dt: f64, below: f64| StaticCriterion {
+        settle_dt: dt,
+        settle_dt_below: below,
         ..base
     };
     let trans = StaticCriterion {
@@ -200,6 +207,13 @@ pub fn default_settles() -> Vec<SettleVariant> {
             "translational only, KE 1e-5 + ballistic + sleep v 1e-3",
             sleeping(paper, 1e-3, 0.3),
             true,
+        ),
+        mk("settle dt 2e-4 below KE 1e-3", coarse(r, 2e-4, 1e-3), false),
+        mk("settle dt 3.5e-4 below KE 1e-3", coarse(r, 3.5e-4, 1e-3), false),
+        mk("settle dt 3.5e-4 below KE 1e-2", coarse(r, 3.5e-4, 1e-2), false),
+        per_grain(
+            "translational only, KE 1e-5 + ballistic per grain + settle dt 3.5e-4 below KE 1e-3",
+            coarse(paper, 3.5e-4, 1e-3),
         ),
         mk(
             "drag 5 below KE 1e-3",

@@ -240,6 +240,33 @@ impl RunConfig {
                 ));
             }
         }
+        if !(s.settle_dt.is_finite() && s.settle_dt >= 0.0) {
+            return Err(bad("static.settle_dt", s.settle_dt, ">= 0"));
+        }
+        if s.settle_dt > 0.0 {
+            // The coarse step must pass the checks of `model.dt` (at least 20 steps per collision).
+            let coarse = Params {
+                dt: s.settle_dt,
+                ..self.model.clone()
+            };
+            if let Err(Error::Parameter { allowed, .. }) = coarse.validate() {
+                return Err(bad("static.settle_dt", s.settle_dt, &allowed));
+            }
+            if s.damping > 0.1 / s.settle_dt {
+                return Err(bad(
+                    "static.damping",
+                    s.damping,
+                    &format!("[0, 0.1/settle_dt = {}]", 0.1 / s.settle_dt),
+                ));
+            }
+            if !(s.settle_dt_below.is_finite() && s.settle_dt_below > 0.0) {
+                return Err(bad(
+                    "static.settle_dt_below",
+                    s.settle_dt_below,
+                    "> 0 when settle_dt > 0",
+                ));
+            }
+        }
         let p = &self.prepare;
         if !(p.area_fraction > 0.0 && p.area_fraction <= 0.5) {
             return Err(bad("prepare.area_fraction", p.area_fraction, "(0, 0.5]"));
@@ -278,6 +305,8 @@ pub fn commented_default() -> String {
          #        Or sleeping grains: sleep_speed = v > 0 freezes a grain whose speed stays below v for\n\
          #        sleep_steps steps once the cell is at rest; it wakes when the force on it exceeds\n\
          #        wake_force [m g]; all are woken and the criterion checked again at the end.\n\
+         #        And/or a coarser step: settle_dt = dt' once the bed has landed and its KE per grain is\n\
+         #        below settle_dt_below; back at model.dt the criterion must hold again at the end.\n\
          # [prepare]: dilute random column and its settle cap.\n\n{body}"
     )
 }
@@ -351,5 +380,26 @@ mod tests {
         // The resolved run.toml keeps them, and a default one does not mention them.
         assert_eq!(RunConfig::from_toml(&c.to_toml(), "again").unwrap(), c);
         assert!(!RunConfig::default().to_toml().contains("sleep"));
+    }
+
+    #[test]
+    fn a_coarse_settle_step_obeys_the_step_checks_and_needs_its_threshold() {
+        let err = |text: &str| RunConfig::from_toml(text, "run.toml").unwrap_err().to_string();
+        assert_eq!(
+            err("[static]\nsettle_dt = 2e-4\n"),
+            "parameter `static.settle_dt_below` = 0 is invalid: allowed > 0 when settle_dt > 0"
+        );
+        // 1e-3 resolves a grain–grain collision (t_c = 7.1e-3) in 7 steps: refused like model.dt.
+        let e = err("[static]\nsettle_dt = 1e-3\nsettle_dt_below = 1e-3\n");
+        assert!(
+            e.starts_with("parameter `static.settle_dt` = 0.001 is invalid: allowed <= t_c/20"),
+            "{e}"
+        );
+        assert!(err("[static]\nsettle_dt = -1e-4\n").starts_with("parameter `static.settle_dt`"));
+        let ok = "[static]\nsettle_dt = 2e-4\nsettle_dt_below = 1e-3\n";
+        let c = RunConfig::from_toml(ok, "run.toml").unwrap();
+        assert_eq!(c.static_criterion.settle_dt, 2e-4);
+        assert_eq!(RunConfig::from_toml(&c.to_toml(), "again").unwrap(), c);
+        assert!(!RunConfig::default().to_toml().contains("settle_dt"));
     }
 }

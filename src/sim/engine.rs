@@ -208,6 +208,9 @@ pub struct Engine {
     n_free: usize,
     /// Grain-steps not stepped because the grain was free, so far (a diagnostic).
     free_steps: u64,
+    /// Simulated time at step 0 as the current step would count it: `time()` is `step · dt` plus this,
+    /// so it stays right across a change of step (`set_dt`). A diagnostic, not part of a snapshot.
+    time_offset: f64,
 }
 
 /// Constants the kernels need, copied out of the engine so the kernels borrow nothing mutable from it.
@@ -357,6 +360,7 @@ impl Engine {
             free: vec![FreeSlot::default(); n],
             n_free: 0,
             free_steps: 0,
+            time_offset: 0.0,
         })
     }
 
@@ -398,9 +402,9 @@ impl Engine {
     pub fn step_index(&self) -> u64 {
         self.step
     }
-    /// Simulated time, step · dt.
+    /// Simulated time: step · dt, counting the steps taken at another step size (`set_dt`) at theirs.
     pub fn time(&self) -> f64 {
-        self.step as f64 * self.params.dt
+        self.step as f64 * self.params.dt + self.time_offset
     }
     /// Grain states.
     pub fn kinematics(&self) -> &[Kinematics] {
@@ -451,6 +455,34 @@ impl Engine {
         self.free_until = 0;
         self.release_free(false);
         self.damping = c;
+    }
+
+    /// Changes the time step from the next step on (`StaticCriterion::settle_dt`: a coarser step for the
+    /// quasi-static end of a settle). Velocity Verlet's state between two steps (x, v, forces) does not
+    /// depend on the step, so the run goes on consistently; free-flight windows, counted in steps, are
+    /// ended first. Only with the cell at rest, since the tap is tabulated in steps of the old size; the
+    /// new step must pass the same checks as `Params::dt` (at least 20 steps per collision).
+    pub fn set_dt(&mut self, dt: f64) -> Result<()> {
+        if dt == self.params.dt {
+            return Ok(());
+        }
+        if !self.drive.finished(self.step) {
+            return Err(Error::Parameter {
+                name: "dt".into(),
+                value: dt.to_string(),
+                allowed: "a change of step only with the cell at rest".into(),
+            });
+        }
+        Params {
+            dt,
+            ..self.params.clone()
+        }
+        .validate()?;
+        self.release_free(false);
+        self.free_until = 0;
+        self.time_offset += self.step as f64 * (self.params.dt - dt);
+        self.params.dt = dt;
+        Ok(())
     }
 
     /// Lets quiet grains sleep by `rule` while the cell is at rest (`None`: every grain awake, the

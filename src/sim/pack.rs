@@ -135,6 +135,17 @@ pub struct StaticCriterion {
     /// Force [m g] (and torque / (d/2)) above which a sleeping grain wakes.
     #[serde(skip_serializing_if = "is_zero")]
     pub wake_force: f64,
+    /// Settle acceleration by a coarser step (0 = off, the reference): once the bed has landed (cell at
+    /// rest, walls carrying `min_support`) and its translational energy per grain is below
+    /// `settle_dt_below`, the settle goes on with this time step; when the criterion holds, the step
+    /// goes back to `model.dt` and the criterion must hold again, so the stored state is static by the
+    /// same test at the reference step. The landing, where a coarse step biases φ, keeps the reference
+    /// step. Its effect on the observables is measured by `tapas levers`.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub settle_dt: f64,
+    /// Translational kinetic energy per grain [m g d] below which the coarse step starts.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub settle_dt_below: f64,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -159,6 +170,8 @@ impl Default for StaticCriterion {
             sleep_speed: 0.0,
             sleep_steps: 0,
             wake_force: 0.0,
+            settle_dt: 0.0,
+            settle_dt_below: 0.0,
         }
     }
 }
@@ -312,6 +325,73 @@ pub fn settle(
 }
 
 fn settle_phases(
+    engine: &mut Engine,
+    criterion: &StaticCriterion,
+    max_steps: u64,
+    mut observe: impl FnMut(&Engine),
+) -> Result<SettleOutcome> {
+    if criterion.settle_dt > 0.0 {
+        coarse_settle(engine, criterion, max_steps, &mut observe)
+    } else {
+        reference_step_phases(engine, criterion, max_steps, &mut observe)
+    }
+}
+
+/// A settle with the coarse step of `StaticCriterion::settle_dt`: at the run's step until the bed has
+/// landed and its translational energy is below `settle_dt_below`; then the phases of the criterion at the
+/// coarse step; then, back at the run's step, until the final test (phase 1, and phase 2 if it was met)
+/// holds again.
+fn coarse_settle(
+    engine: &mut Engine,
+    c: &StaticCriterion,
+    max_steps: u64,
+    observe: &mut impl FnMut(&Engine),
+) -> Result<SettleOutcome> {
+    let reference = engine.params().dt;
+    let landed = |e: &Engine| {
+        e.kinetic_energy().translational < c.settle_dt_below
+            && c.support(e) >= c.min_support
+            && e.drive().finished(e.step_index())
+    };
+    let once = StaticCriterion {
+        confirmations: 1,
+        ..*c
+    };
+    let (s0, ok) = run_until(engine, &once, max_steps, observe, landed)?;
+    if !ok {
+        return Ok(SettleOutcome {
+            steps: s0,
+            steps_static: s0,
+            reached: false,
+            rotation_settled: false,
+        });
+    }
+    engine.set_dt(c.settle_dt)?;
+    let coarse = reference_step_phases(engine, c, max_steps - s0, &mut *observe);
+    // Back to the run's step whatever happened: the engine goes on tapping with it.
+    engine.set_dt(reference)?;
+    let out = coarse?;
+    let used = s0 + out.steps;
+    if !out.reached {
+        return Ok(SettleOutcome { steps: used, ..out });
+    }
+    let (s2, ok) = run_until(engine, c, max_steps.saturating_sub(used), observe, |e| {
+        if out.rotation_settled {
+            c.holds_final(e)
+        } else {
+            c.holds(e)
+        }
+    })?;
+    Ok(SettleOutcome {
+        steps: used + s2,
+        steps_static: s0 + out.steps_static,
+        reached: ok,
+        rotation_settled: out.rotation_settled && ok,
+    })
+}
+
+/// The phases of the criterion at the engine's current step.
+fn reference_step_phases(
     engine: &mut Engine,
     criterion: &StaticCriterion,
     max_steps: u64,

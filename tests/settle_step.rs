@@ -1,0 +1,109 @@
+//! A coarser step for the end of a settle (opt-in `StaticCriterion::settle_dt`): a change of step keeps
+//! velocity Verlet exact where it is exact, is refused where it would be unsafe, and a settle with it ends
+//! static by the reference test at the reference step, bit-identically for one and two threads.
+
+mod common;
+
+use common::{omega, params, settled, state_bits, v3};
+use tapas::run::simulate::run_cycle;
+use tapas::sim::pack::{StaticCriterion, settle};
+use tapas::sim::{Engine, Model};
+
+fn coarse_criterion() -> StaticCriterion {
+    StaticCriterion {
+        settle_dt: 3.5e-4,
+        settle_dt_below: 1e-3,
+        ..StaticCriterion::default()
+    }
+}
+
+/// A settled pack of 150 grains (L = 8.3) right after one Γ = 6 cycle.
+fn after_cycle() -> Engine {
+    let mut e = settled(params(Model::Quasi2d, 8.3), 150, 5, 1_500_000);
+    let w = omega();
+    run_cycle(&mut e, 6.0 / (w * w), w).unwrap();
+    e
+}
+
+#[test]
+fn a_change_of_step_keeps_free_fall_exact() {
+    // Velocity Verlet is exact under a constant force whatever the step, so a grain falling freely
+    // through steps of three sizes is on the parabola of the total time: z = z0 − g t²/2, v = −g t.
+    let mut e = Engine::new(params(Model::Quasi2d, 8.3), &[v3(4.0, 0.55, 10.0)], 1).unwrap();
+    e.run(1000).unwrap();
+    e.set_dt(3e-4).unwrap();
+    e.run(1000).unwrap();
+    e.set_dt(1e-4).unwrap();
+    e.run(500).unwrap();
+    let t = 1000.0 * 1e-4 + 1000.0 * 3e-4 + 500.0 * 1e-4;
+    let k = &e.kinematics()[0];
+    assert!((e.time() - t).abs() < 1e-12, "time {} vs {t}", e.time());
+    assert!((k.x.z - (10.0 - 0.5 * t * t)).abs() < 1e-12, "z = {}", k.x.z);
+    assert!((k.v.z + t).abs() < 1e-12, "v_z = {}", k.v.z);
+    assert_eq!(e.params().dt, 1e-4);
+    assert_eq!(e.step_index(), 2500);
+}
+
+#[test]
+fn a_change_of_step_is_refused_during_a_tap_and_beyond_the_collision_limit() {
+    let mut e = settled(params(Model::Quasi2d, 8.3), 60, 2, 1_500_000);
+    // 1e-3 would resolve a grain–grain collision (t_c = 7.1e-3) in 7 steps.
+    let msg = e.set_dt(1e-3).unwrap_err().to_string();
+    assert!(msg.contains("`dt` = 0.001") && msg.contains("t_c/20"), "{msg}");
+    let w = omega();
+    e.start_tap(2.0 / (w * w), w);
+    e.run(10).unwrap();
+    let msg = e.set_dt(2e-4).unwrap_err().to_string();
+    assert!(msg.contains("cell at rest"), "{msg}");
+    assert_eq!(e.params().dt, 1e-4);
+}
+
+#[test]
+fn a_coarse_settle_ends_static_at_the_reference_step_in_fewer_steps() {
+    let start = after_cycle();
+    let p = start.params().clone();
+    let snap = start.snapshot();
+    let mut reference = Engine::from_snapshot(p.clone(), &snap, 1).unwrap();
+    let r = settle(&mut reference, &StaticCriterion::default(), 2_000_000, |_| {}).unwrap();
+    let mut e = Engine::from_snapshot(p, &snap, 1).unwrap();
+    let mut coarse_checks = 0;
+    let out = settle(&mut e, &coarse_criterion(), 2_000_000, |e| {
+        coarse_checks += usize::from(e.params().dt == 3.5e-4);
+    })
+    .unwrap();
+    eprintln!(
+        "reference {} steps ({:.3} time units); coarse {} steps ({:.3}), {coarse_checks} checks at the coarse step",
+        r.steps,
+        reference.time() - start.time(),
+        out.steps,
+        e.time() - start.time()
+    );
+    assert!(r.reached && out.reached && out.rotation_settled);
+    assert!(coarse_checks > 10, "{coarse_checks} checks at the coarse step");
+    // The stored state: back at the run's step and static by the reference test there.
+    assert_eq!(e.params().dt, 1e-4);
+    assert!(StaticCriterion::default().holds_total(&e));
+    assert!(
+        out.steps < r.steps,
+        "{} steps vs {} for the reference",
+        out.steps,
+        r.steps
+    );
+    // The same tap settles to nearly the same bed.
+    let dz = (e.center_of_mass_z() - reference.center_of_mass_z()).abs();
+    assert!(dz < 0.02, "centre of mass differs by {dz}");
+}
+
+#[test]
+fn a_coarse_settle_is_bit_identical_for_one_and_two_threads() {
+    let start = after_cycle();
+    let snap = start.snapshot();
+    let run = |threads| {
+        let mut e = Engine::from_snapshot(start.params().clone(), &snap, threads).unwrap();
+        let out = settle(&mut e, &coarse_criterion(), 2_000_000, |_| {}).unwrap();
+        (out.steps, e.time().to_bits(), state_bits(&e))
+    };
+    let (one, two) = (run(1), run(2));
+    assert_eq!((one.0, one.1), (two.0, two.1));
+    assert!(one.2 == two.2, "states differ between 1 and 2 threads");
+}
