@@ -260,7 +260,7 @@ pub struct BenchLammpsArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Leave out the line of tapas with the settle of `pipelines/paper.toml` (translational KE < 1e-5,
-    /// ballistic flight).
+    /// ballistic flight, the step 3.5e-4 once the bed has landed).
     #[arg(long)]
     pub no_fast: bool,
     /// Runs at a time (LAMMPS and tapas side by side; each serial and timed in CPU seconds).
