@@ -355,6 +355,11 @@ fn physical(c: &RunConfig) -> Result<(), String> {
             || (pos(s.sleep_speed) && s.sleep_steps > 0 && pos(s.wake_force) && s.damping == 0.0),
         "sleeping: speed, steps and wake force set, no drag",
     )?;
+    check(
+        s.settle_dt == 0.0
+            || (pos(s.settle_dt) && s.settle_dt <= tc0 / 20.0 * (1.0 + 1e-12) && pos(s.settle_dt_below)),
+        "coarse settle step: resolves a collision in 20 steps, with its threshold",
+    )?;
     let a = c.prepare.area_fraction;
     check(a > 0.0 && a <= 0.5, "area_fraction in (0, 0.5]")?;
     let text = c.to_toml();
