@@ -21,6 +21,9 @@
 //! while is frozen; a pair of frozen grains keeps its force without evaluating the law, a frozen grain none
 //! of whose listed neighbours is awake is not visited at all, and a frozen grain wakes as soon as the force
 //! or torque on it exceeds a threshold (a neighbour moving against it, a grain landing on it).
+//!
+//! The step may change between two steps while the cell is at rest (`Engine::set_dt`; opt-in, a coarser
+//! step for the quasi-static end of a settle, `StaticCriterion::settle_dt`).
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -1145,38 +1148,49 @@ fn check_initial(kin: &[Kinematics], cell: &Cell) -> Result<()> {
     Ok(())
 }
 
-/// Contact forces of a run of pairs; returns the largest overlap. With AVX2 (checked at run time, and
-/// cached) the lanes are one 256-bit instruction each; without, two SSE2 ones. The bits are the same.
+/// Builds, around the `#[inline(always)]` kernel `$body`, the function `$name` that runs it compiled with
+/// AVX2 (`$avx2`, chosen at run time; the check is cached) or as it is. Rust never fuses a multiply and an
+/// add, so both give the same bits; with AVX2 the lanes of module `lanes` are one 256-bit instruction
+/// each instead of two SSE2 ones.
+macro_rules! with_avx2 {
+    ($(#[$m:meta])* fn $name:ident, $avx2:ident => $body:ident<const $g:ident: bool>($($a:ident: $t:ty),* $(,)?) -> $r:ty) => {
+        $(#[$m])*
+        #[allow(clippy::too_many_arguments)]
+        fn $name<const $g: bool>($($a: $t),*) -> $r {
+            #[cfg(target_arch = "x86_64")]
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                return unsafe { $avx2::<$g>($($a),*) };
+            }
+            $body::<$g>($($a),*)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        #[allow(clippy::too_many_arguments)]
+        fn $avx2<const $g: bool>($($a: $t),*) -> $r {
+            $body::<$g>($($a),*)
+        }
+    };
+}
+
+/// Contact forces of a run of pairs; returns the largest overlap.
 fn pair_kernel(pairs: &mut [PairSlot], kin: &[Kinematics], sl: &[SleepSlot], c: &StepConsts) -> f64 {
     // Pairs of sleeping grains are skipped only by a build of its own, so the plain loop stays as it was.
-    let skip = c.sleep.is_some() && c.skip_sleeping;
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe {
-            if skip {
-                pair_kernel_avx2::<true>(pairs, kin, sl, c)
-            } else {
-                pair_kernel_avx2::<false>(pairs, kin, sl, c)
-            }
-        };
-    }
-    if skip {
-        pair_kernel_body::<true>(pairs, kin, sl, c)
+    if c.sleep.is_some() && c.skip_sleeping {
+        pair_kernel_simd::<true>(pairs, kin, sl, c)
     } else {
-        pair_kernel_body::<false>(pairs, kin, sl, c)
+        pair_kernel_simd::<false>(pairs, kin, sl, c)
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn pair_kernel_avx2<const SKIP: bool>(
-    pairs: &mut [PairSlot],
-    kin: &[Kinematics],
-    sl: &[SleepSlot],
-    c: &StepConsts,
-) -> f64 {
-    pair_kernel_body::<SKIP>(pairs, kin, sl, c)
+with_avx2! {
+    fn pair_kernel_simd, pair_kernel_avx2 => pair_kernel_body<const SKIP: bool>(
+        pairs: &mut [PairSlot],
+        kin: &[Kinematics],
+        sl: &[SleepSlot],
+        c: &StepConsts,
+    ) -> f64
 }
 
 /// Per block of pairs, two passes: the distance test over every listed pair (a contact that opened drops
@@ -1251,47 +1265,21 @@ fn contact_lanes(block: &mut [PairSlot], group: &[u32], kin: &[Kinematics], c: &
     max_overlap
 }
 
-/// Per grain: wall contacts, the fixed-order sum of its pair forces, gravity, external force; then the
-/// closing half-kick if `kick`. `offset` is the id of the first grain of the chunk.
-#[allow(clippy::too_many_arguments)]
-fn grain_kernel<const OPT: bool>(
-    offset: usize,
-    kin: &mut [Kinematics],
-    loads: &mut [Loads],
-    walls: &mut [WallSlots],
-    sleepers: &mut [SleepSlot],
-    free: &[FreeSlot],
-    nl: &NeighborList,
-    external: &[Vector3<f64>],
-    c: &StepConsts,
-    kick: bool,
-) -> (f64, bool) {
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe {
-            grain_kernel_avx2::<OPT>(offset, kin, loads, walls, sleepers, free, nl, external, c, kick)
-        };
-    }
-    grain_kernel_body::<OPT>(offset, kin, loads, walls, sleepers, free, nl, external, c, kick)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
-fn grain_kernel_avx2<const OPT: bool>(
-    offset: usize,
-    kin: &mut [Kinematics],
-    loads: &mut [Loads],
-    walls: &mut [WallSlots],
-    sleepers: &mut [SleepSlot],
-    free: &[FreeSlot],
-    nl: &NeighborList,
-    external: &[Vector3<f64>],
-    c: &StepConsts,
-    kick: bool,
-) -> (f64, bool) {
-    grain_kernel_body::<OPT>(offset, kin, loads, walls, sleepers, free, nl, external, c, kick)
+with_avx2! {
+    /// Per grain: wall contacts, the fixed-order sum of its pair forces, gravity, external force; then the
+    /// closing half-kick if `kick`. `offset` is the id of the first grain of the chunk.
+    fn grain_kernel, grain_kernel_avx2 => grain_kernel_body<const OPT: bool>(
+        offset: usize,
+        kin: &mut [Kinematics],
+        loads: &mut [Loads],
+        walls: &mut [WallSlots],
+        sleepers: &mut [SleepSlot],
+        free: &[FreeSlot],
+        nl: &NeighborList,
+        external: &[Vector3<f64>],
+        c: &StepConsts,
+        kick: bool,
+    ) -> (f64, bool)
 }
 
 #[inline(always)]
@@ -1440,35 +1428,17 @@ struct DriftConsts {
     any_asleep: bool,
 }
 
-/// Opening half-kick and drift; returns the largest squared displacement since the last list build and
-/// whether the state stayed finite.
-fn drift_kernel<const OPT: bool>(
-    kin: &mut [Kinematics],
-    loads: &[Loads],
-    reference: &[Vector3<f64>],
-    sleepers: &[SleepSlot],
-    free: &mut [FreeSlot],
-    d: &DriftConsts,
-) -> (f64, bool, usize) {
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { drift_kernel_avx2::<OPT>(kin, loads, reference, sleepers, free, d) };
-    }
-    drift_kernel_body::<OPT>(kin, loads, reference, sleepers, free, d)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn drift_kernel_avx2<const OPT: bool>(
-    kin: &mut [Kinematics],
-    loads: &[Loads],
-    reference: &[Vector3<f64>],
-    sleepers: &[SleepSlot],
-    free: &mut [FreeSlot],
-    d: &DriftConsts,
-) -> (f64, bool, usize) {
-    drift_kernel_body::<OPT>(kin, loads, reference, sleepers, free, d)
+with_avx2! {
+    /// Opening half-kick and drift; returns the largest squared displacement since the last list build,
+    /// whether the state stayed finite, and the grains still free.
+    fn drift_kernel, drift_kernel_avx2 => drift_kernel_body<const OPT: bool>(
+        kin: &mut [Kinematics],
+        loads: &[Loads],
+        reference: &[Vector3<f64>],
+        sleepers: &[SleepSlot],
+        free: &mut [FreeSlot],
+        d: &DriftConsts,
+    ) -> (f64, bool, usize)
 }
 
 #[inline(always)]

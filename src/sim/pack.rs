@@ -258,6 +258,28 @@ fn run_until(
     Ok((steps, false))
 }
 
+/// Integrates until the bed has landed (cell at rest, walls carrying `min_support` of the weight) and its
+/// translational energy per grain is below `below`, at one check (at most `max_steps`): where a settle
+/// acceleration that acts only on a landed bed starts.
+fn run_until_landed(
+    engine: &mut Engine,
+    c: &StaticCriterion,
+    below: f64,
+    max_steps: u64,
+    observe: &mut impl FnMut(&Engine),
+) -> Result<(u64, bool)> {
+    let landed = |e: &Engine| {
+        e.kinetic_energy().translational < below
+            && c.support(e) >= c.min_support
+            && e.drive().finished(e.step_index())
+    };
+    let once = StaticCriterion {
+        confirmations: 1,
+        ..*c
+    };
+    run_until(engine, &once, max_steps, observe, landed)
+}
+
 /// Phase 1 with the drag of `StaticCriterion::damping`: undamped until the bed has landed and its
 /// translational energy is below `damping_below`; damped until the phase-1 test (and, with
 /// `include_rotation`, the total-energy test) holds; then undamped until the phase-1 test holds again.
@@ -267,16 +289,7 @@ fn damped_static(
     max_steps: u64,
     observe: &mut impl FnMut(&Engine),
 ) -> Result<(u64, bool)> {
-    let landed = |e: &Engine| {
-        e.kinetic_energy().translational < c.damping_below
-            && c.support(e) >= c.min_support
-            && e.drive().finished(e.step_index())
-    };
-    let once = StaticCriterion {
-        confirmations: 1,
-        ..*c
-    };
-    let (s0, ok) = run_until(engine, &once, max_steps, observe, landed)?;
+    let (s0, ok) = run_until_landed(engine, c, c.damping_below, max_steps, observe)?;
     if !ok {
         return Ok((s0, false));
     }
@@ -348,16 +361,7 @@ fn coarse_settle(
     observe: &mut impl FnMut(&Engine),
 ) -> Result<SettleOutcome> {
     let reference = engine.params().dt;
-    let landed = |e: &Engine| {
-        e.kinetic_energy().translational < c.settle_dt_below
-            && c.support(e) >= c.min_support
-            && e.drive().finished(e.step_index())
-    };
-    let once = StaticCriterion {
-        confirmations: 1,
-        ..*c
-    };
-    let (s0, ok) = run_until(engine, &once, max_steps, observe, landed)?;
+    let (s0, ok) = run_until_landed(engine, c, c.settle_dt_below, max_steps, observe)?;
     if !ok {
         return Ok(SettleOutcome {
             steps: s0,
