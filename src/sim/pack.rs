@@ -346,7 +346,7 @@ fn settle_phases(
     if criterion.settle_dt > 0.0 {
         coarse_settle(engine, criterion, max_steps, &mut observe)
     } else {
-        reference_step_phases(engine, criterion, max_steps, &mut observe)
+        criterion_phases(engine, criterion, max_steps, &mut observe)
     }
 }
 
@@ -371,7 +371,7 @@ fn coarse_settle(
         });
     }
     engine.set_dt(c.settle_dt)?;
-    let coarse = reference_step_phases(engine, c, max_steps - s0, &mut *observe);
+    let coarse = criterion_phases(engine, c, max_steps - s0, &mut *observe);
     // Back to the run's step whatever happened: the engine goes on tapping with it.
     engine.set_dt(reference)?;
     let out = coarse?;
@@ -395,7 +395,7 @@ fn coarse_settle(
 }
 
 /// The phases of the criterion at the engine's current step.
-fn reference_step_phases(
+fn criterion_phases(
     engine: &mut Engine,
     criterion: &StaticCriterion,
     max_steps: u64,
