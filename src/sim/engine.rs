@@ -879,9 +879,18 @@ impl Engine {
         let fw2 = rule.wake_force * rule.wake_force;
         let mut n_asleep = 0;
         let mut fell = false;
-        for ((s, k), l) in self.sleepers.iter_mut().zip(&mut self.kin).zip(&self.loads) {
+        let grains = self
+            .sleepers
+            .iter_mut()
+            .zip(&mut self.kin)
+            .zip(&self.loads)
+            .zip(&self.free);
+        for (((s, k), l), f) in grains {
+            // A grain in free flight is not stepped, so its quiet count is stale; it cannot sleep (being
+            // free and asleep at once would leave it out of the drift's count of free grains).
             if fall_asleep
                 && !s.asleep
+                && f.until == 0
                 && s.quiet >= rule.steps
                 && l.f.norm_squared() <= fw2
                 && (l.t / RADIUS).norm_squared() <= fw2
