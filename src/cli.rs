@@ -772,13 +772,7 @@ fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
         });
     }
     // The settle of `pipelines/paper.toml` (docs/speed-vs-error.md: each part within error).
-    let fast = StaticCriterion {
-        include_rotation: false,
-        ke_threshold: 1e-5,
-        settle_dt: 3.5e-4,
-        settle_dt_below: 1e-3,
-        ..StaticCriterion::default()
-    };
+    let fast = StaticCriterion::paper();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.jobs.max(1))
         .build()?;
@@ -805,7 +799,7 @@ fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
                         || {
                             (!a.no_fast).then(|| {
                                 let label =
-                                    "tapas, paper.toml settle: translational KE < 1e-5, ballistic flight (cell and grains), step 3.5e-4 below KE 1e-3";
+                                    "tapas, paper.toml settle: translational KE < 1e-5, ballistic flight (cell and grains), step 3.5e-4 below KE 1e-2";
                                 tapas_taps(&engine, &jumps, &a.gammas, a.taps, &fast, label)
                             })
                         },

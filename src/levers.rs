@@ -137,7 +137,8 @@ impl LeversParams {
 /// The default settle variants: the reference, the translational-only criterion, thresholds 1e-5 and 1e-7,
 /// ballistic flight (whole cell, and per grain), translational only with ballistic flight (with threshold
 /// 1e-6 and 1e-5), sleeping grains (three rules, and on top of the `paper.toml` settle), a coarse settle
-/// step (two steps, two thresholds, and on top of the `paper.toml` settle), and the drag.
+/// step (two steps, three thresholds, on top of the earlier `paper.toml` settle, and that settle as it is
+/// now, `StaticCriterion::paper()`), and the drag.
 pub fn default_settles() -> Vec<SettleVariant> {
     let r = StaticCriterion::default();
     let variant =
@@ -211,9 +212,14 @@ pub fn default_settles() -> Vec<SettleVariant> {
         mk("settle dt 2e-4 below KE 1e-3", coarse(r, 2e-4, 1e-3), false),
         mk("settle dt 3.5e-4 below KE 1e-3", coarse(r, 3.5e-4, 1e-3), false),
         mk("settle dt 3.5e-4 below KE 1e-2", coarse(r, 3.5e-4, 1e-2), false),
+        mk("settle dt 3.5e-4 below KE 1e-1", coarse(r, 3.5e-4, 1e-1), false),
         per_grain(
             "translational only, KE 1e-5 + ballistic per grain + settle dt 3.5e-4 below KE 1e-3",
             coarse(paper, 3.5e-4, 1e-3),
+        ),
+        per_grain(
+            "translational only, KE 1e-5 + ballistic per grain + settle dt 3.5e-4 below KE 1e-2 (paper.toml)",
+            StaticCriterion::paper(),
         ),
         mk(
             "drag 5 below KE 1e-3",

@@ -107,3 +107,18 @@ fn a_coarse_settle_is_bit_identical_for_one_and_two_threads() {
     assert_eq!((one.0, one.1), (two.0, two.1));
     assert!(one.2 == two.2, "states differ between 1 and 2 threads");
 }
+
+#[test]
+fn the_paper_campaign_settles_as_static_criterion_paper() {
+    // `tapas bench-lammps` and `tapas levers` time `StaticCriterion::paper()` as the campaign's settle, so
+    // the two must not drift apart.
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/pipelines/paper.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    let c = tapas::run::campaign::CampaignConfig::from_toml(&text, path).unwrap();
+    assert_eq!(c.run.static_criterion, StaticCriterion::paper());
+    assert!(c.run.model.ballistic && c.run.model.ballistic_grains);
+    // Its coarse step starts on a landed bed, and the criterion is the translational one at 1e-5.
+    let p = StaticCriterion::paper();
+    assert_eq!((p.settle_dt, p.settle_dt_below), (3.5e-4, 1e-2));
+    assert_eq!((p.include_rotation, p.ke_threshold), (false, 1e-5));
+}

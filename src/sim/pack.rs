@@ -177,6 +177,20 @@ impl Default for StaticCriterion {
 }
 
 impl StaticCriterion {
+    /// The settle of `pipelines/paper.toml`: the shortcuts `tapas levers` measured within error of the
+    /// reference (docs/speed-vs-error.md). Translational energy alone, threshold 1e-5, and the step 3.5e-4
+    /// once the landed bed's translational energy per grain is below 1e-2. (The campaign also turns on
+    /// ballistic flight, `Params::ballistic` and `ballistic_grains`, which are model settings.)
+    pub fn paper() -> Self {
+        StaticCriterion {
+            include_rotation: false,
+            ke_threshold: 1e-5,
+            settle_dt: 3.5e-4,
+            settle_dt_below: 1e-2,
+            ..StaticCriterion::default()
+        }
+    }
+
     /// The sleep rule of `sleep_speed`, `sleep_steps`, `wake_force` (None when off).
     pub fn sleep_rule(&self) -> Option<SleepRule> {
         (self.sleep_speed > 0.0).then_some(SleepRule {
