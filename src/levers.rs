@@ -138,7 +138,7 @@ impl LeversParams {
 /// ballistic flight (whole cell, and per grain), translational only with ballistic flight (with threshold
 /// 1e-6 and 1e-5), sleeping grains (three rules, and on top of the `paper.toml` settle), a coarse settle
 /// step (two steps, three thresholds, on top of the earlier `paper.toml` settle, and that settle as it is
-/// now, `StaticCriterion::paper()`), and the drag.
+/// now, `StaticCriterion::paper()`), a force-balance criterion (two tolerances), and the drag.
 pub fn default_settles() -> Vec<SettleVariant> {
     let r = StaticCriterion::default();
     let variant =
@@ -208,6 +208,22 @@ pub fn default_settles() -> Vec<SettleVariant> {
             "translational only, KE 1e-5 + ballistic + sleep v 1e-3",
             sleeping(paper, 1e-3, 0.3),
             true,
+        ),
+        mk(
+            "force balance 1e-2 m g, translational",
+            StaticCriterion {
+                force_tolerance: 1e-2,
+                ..trans
+            },
+            false,
+        ),
+        mk(
+            "force balance 1e-3 m g, translational",
+            StaticCriterion {
+                force_tolerance: 1e-3,
+                ..trans
+            },
+            false,
         ),
         mk("settle dt 2e-4 below KE 1e-3", coarse(r, 2e-4, 1e-3), false),
         mk("settle dt 3.5e-4 below KE 1e-3", coarse(r, 3.5e-4, 1e-3), false),

@@ -173,3 +173,43 @@ fn support_guard_is_what_prevents_a_stop_at_the_apex() {
         "guarded criterion stopped at z = {z_stop}"
     );
 }
+
+#[test]
+fn a_force_balance_settle_ends_with_the_mean_net_force_below_its_tolerance() {
+    // The criterion's mean net force, rebuilt from the contact list (pair forces act on i and, opposite,
+    // on j; wall forces on i) plus gravity, must agree with the loads it tests, and end below tolerance.
+    let mut e = settled(params(Model::Quasi2d, 8.3), 150, 5, 1_500_000);
+    let w = omega();
+    tapas::run::simulate::run_cycle(&mut e, 6.0 / (w * w), w).unwrap();
+    let crit = StaticCriterion {
+        force_tolerance: 1e-3,
+        include_rotation: false,
+        ..StaticCriterion::default()
+    };
+    assert!(
+        crit.mean_net_force(&e) > crit.force_tolerance,
+        "not balanced after the cycle"
+    );
+    let out = settle(&mut e, &crit, 2_000_000, |_| {}).unwrap();
+    assert!(out.reached, "no force-balanced state in {} steps", out.steps);
+    let mut net = vec![v3(0.0, 0.0, -1.0); e.len()];
+    for c in e.contacts() {
+        let f = c.normal + c.tangential;
+        net[c.i as usize] += f;
+        if c.j >= 0 {
+            net[c.j as usize] -= f;
+        }
+    }
+    let mean = net.iter().map(|f| f.norm()).sum::<f64>() / e.len() as f64;
+    assert!(
+        (mean - crit.mean_net_force(&e)).abs() < 1e-9,
+        "contacts give {mean}, loads {}",
+        crit.mean_net_force(&e)
+    );
+    assert!(mean < 1e-3 && crit.support(&e) >= 0.9, "mean net force {mean}");
+    let ke = e.kinetic_energy().translational;
+    eprintln!(
+        "force-balanced after {} steps: KE {ke:e}, mean net force {mean:e}",
+        out.steps
+    );
+}

@@ -143,6 +143,24 @@ fn run_keys() -> &'static [(Vec<String>, toml::Value)] {
             }
             out.push((vec![k], v));
         }
+        // The opt-in keys a default run.toml leaves out (zero = off), with valid values of their own.
+        for (k2, v) in [
+            ("settle_dt", toml::Value::Float(3.5e-4)),
+            ("settle_dt_below", toml::Value::Float(1e-2)),
+            ("force_tolerance", toml::Value::Float(1e-3)),
+            ("sleep_speed", toml::Value::Float(1e-3)),
+            ("sleep_steps", toml::Value::Integer(500)),
+            ("wake_force", toml::Value::Float(0.3)),
+            ("damping", toml::Value::Float(5.0)),
+            ("damping_below", toml::Value::Float(1e-3)),
+        ] {
+            let path = vec!["static".to_string(), k2.to_string()];
+            assert!(
+                !out.iter().any(|(p, _)| *p == path),
+                "{k2} is in the default run.toml"
+            );
+            out.push((path, v));
+        }
         assert!(out.len() > 30, "{out:?}");
         out
     })
@@ -359,6 +377,10 @@ fn physical(c: &RunConfig) -> Result<(), String> {
         s.settle_dt == 0.0
             || (pos(s.settle_dt) && s.settle_dt <= tc0 / 20.0 * (1.0 + 1e-12) && pos(s.settle_dt_below)),
         "coarse settle step: resolves a collision in 20 steps, with its threshold",
+    )?;
+    check(
+        s.force_tolerance == 0.0 || pos(s.force_tolerance),
+        "force balance: off or a finite tolerance > 0",
     )?;
     let a = c.prepare.area_fraction;
     check(a > 0.0 && a <= 0.5, "area_fraction in (0, 0.5]")?;

@@ -206,6 +206,17 @@ impl RunConfig {
         if !(0.0..=1.0).contains(&s.min_support) {
             return Err(bad("static.min_support", s.min_support, "[0, 1]"));
         }
+        // The companions of the opt-in accelerations are read only when theirs is on, but a stored run.toml
+        // must round-trip exactly whatever is on, so they are finite and non-negative always.
+        for (name, v) in [
+            ("static.damping_below", s.damping_below),
+            ("static.wake_force", s.wake_force),
+            ("static.settle_dt_below", s.settle_dt_below),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(name, v, ">= 0 (and > 0 when its acceleration is on)"));
+            }
+        }
         // An explicit drag is stable for c dt < 2; far below that it does not change the step's accuracy.
         let c_max = 0.1 / self.model.dt;
         if !(s.damping.is_finite() && (0.0..=c_max).contains(&s.damping)) {
@@ -267,6 +278,9 @@ impl RunConfig {
                 ));
             }
         }
+        if !(s.force_tolerance.is_finite() && s.force_tolerance >= 0.0) {
+            return Err(bad("static.force_tolerance", s.force_tolerance, ">= 0 (0 = off)"));
+        }
         let p = &self.prepare;
         if !(p.area_fraction > 0.0 && p.area_fraction <= 0.5) {
             return Err(bad("prepare.area_fraction", p.area_fraction, "(0, 0.5]"));
@@ -307,6 +321,7 @@ pub fn commented_default() -> String {
          #        wake_force [m g]; all are woken and the criterion checked again at the end.\n\
          #        And/or a coarser step: settle_dt = dt' once the bed has landed and its KE per grain is\n\
          #        below settle_dt_below; back at model.dt the criterion must hold again at the end.\n\
+         #        force_tolerance = f > 0 tests force balance instead of KE: mean |net force| < f m g.\n\
          # [prepare]: dilute random column and its settle cap.\n\n{body}"
     )
 }
@@ -380,6 +395,19 @@ mod tests {
         // The resolved run.toml keeps them, and a default one does not mention them.
         assert_eq!(RunConfig::from_toml(&c.to_toml(), "again").unwrap(), c);
         assert!(!RunConfig::default().to_toml().contains("sleep"));
+    }
+
+    #[test]
+    fn a_force_balance_criterion_is_named_when_negative_and_kept_when_set() {
+        let e = RunConfig::from_toml("[static]\nforce_tolerance = -1e-3\n", "run.toml").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "parameter `static.force_tolerance` = -0.001 is invalid: allowed >= 0 (0 = off)"
+        );
+        let c = RunConfig::from_toml("[static]\nforce_tolerance = 1e-3\n", "run.toml").unwrap();
+        assert_eq!(c.static_criterion.force_tolerance, 1e-3);
+        assert_eq!(RunConfig::from_toml(&c.to_toml(), "again").unwrap(), c);
+        assert!(!RunConfig::default().to_toml().contains("force_tolerance"));
     }
 
     #[test]

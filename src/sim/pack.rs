@@ -146,6 +146,12 @@ pub struct StaticCriterion {
     /// Translational kinetic energy per grain [m g d] below which the coarse step starts.
     #[serde(skip_serializing_if = "is_zero")]
     pub settle_dt_below: f64,
+    /// A force-balance test instead of the kinetic-energy one (0 = off, the reference): phase 1 holds when
+    /// the mean net force per grain (contacts, walls and gravity) is below this [m g], with the cell at
+    /// rest and the walls carrying `min_support`. Phase 2 still tests the total kinetic energy. Its effect
+    /// on the observables is measured by `tapas levers`.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub force_tolerance: f64,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -172,6 +178,7 @@ impl Default for StaticCriterion {
             wake_force: 0.0,
             settle_dt: 0.0,
             settle_dt_below: 0.0,
+            force_tolerance: 0.0,
         }
     }
 }
@@ -201,11 +208,22 @@ impl StaticCriterion {
     }
 
     /// Whether the current state passes one phase-1 check: cell at rest, translational kinetic energy below
-    /// the threshold and the weight carried by the walls.
+    /// the threshold (or, with `force_tolerance`, the mean net force below it) and the weight carried by
+    /// the walls.
     pub fn holds(&self, engine: &Engine) -> bool {
-        engine.kinetic_energy().translational < self.ke_threshold
-            && self.support(engine) >= self.min_support
-            && engine.drive().finished(engine.step_index())
+        let quiet = if self.force_tolerance > 0.0 {
+            self.mean_net_force(engine) < self.force_tolerance
+        } else {
+            engine.kinetic_energy().translational < self.ke_threshold
+        };
+        quiet && self.support(engine) >= self.min_support && engine.drive().finished(engine.step_index())
+    }
+
+    /// Mean over grains of |net force| [m g] at the last force evaluation (0 for an empty engine).
+    pub fn mean_net_force(&self, engine: &Engine) -> f64 {
+        let weight = MASS * engine.params().gravity;
+        let sum: f64 = engine.loads().iter().map(|l| l.f.norm()).sum();
+        sum / (engine.len().max(1) as f64 * weight)
     }
 
     /// Whether the state also passes the phase-2 check (translational plus rotational energy).
