@@ -296,6 +296,7 @@ fn known_gap(c: &RunConfig) -> Option<&'static str> {
     let w = t.omega();
     let cycle = (2.0 * std::f64::consts::PI / (w * c.model.dt)).round();
     let tc0 = std::f64::consts::PI * (0.5 / c.model.kn).sqrt();
+    let s = &c.static_criterion;
     if c.n_grains > u32::MAX as usize {
         Some("n_grains above the UInt32 grain ids")
     } else if 1 + t.gammas.len() as u64 * u64::from(t.taps_per_gamma) > u64::from(u32::MAX) {
@@ -309,6 +310,11 @@ fn known_gap(c: &RunConfig) -> Option<&'static str> {
         Some("tap frequency and d_phys not bounded: ω, A or the cycle's steps degenerate")
     } else if c.model.dt > tc0 / 20.0 * (1.0 + 1e-12) {
         Some("dt unchecked when the contact is overdamped")
+    } else if [s.damping_below, s.wake_force, s.settle_dt_below]
+        .iter()
+        .any(|&v| !(v.is_finite() && v >= 0.0))
+    {
+        Some("an opt-in acceleration's companion unchecked while the acceleration is off")
     } else {
         None
     }
@@ -958,6 +964,13 @@ fn validation_bounds_the_tap_frequency_and_d_phys() {
 #[test]
 fn validation_checks_dt_when_the_contact_is_overdamped() {
     assert_rejected("[model]\ngamma_n = 1000.0\ndt = 0.01\n", "model.dt");
+}
+
+#[test]
+fn validation_checks_the_companions_of_accelerations_that_are_off() {
+    assert_rejected("[static]\nsettle_dt_below = nan\n", "static.settle_dt_below");
+    assert_rejected("[static]\nwake_force = -1.0\n", "static.wake_force");
+    assert_rejected("[static]\ndamping_below = inf\n", "static.damping_below");
 }
 
 #[test]
