@@ -31,7 +31,7 @@ fn main() {
         e = tapas::sim::Engine::from_snapshot(params.clone(), &e.snapshot(), 1).unwrap();
     }
     let tap = TapConfig::default();
-    // phase → (steps, seconds)
+    // Per phase: steps, seconds, list builds.
     let mut acc = [(0u64, 0.0f64, 0u64); 6];
     let names = [
         "cycle",
