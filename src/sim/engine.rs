@@ -31,13 +31,17 @@ use rayon::prelude::*;
 use super::cell::{Cell, Drive, N_WALLS, WALLS, Wall};
 use super::contact::{ContactInput, ContactLaw, torque};
 use super::flight;
-use super::lanes::{F4, LANES, Real, V3};
+#[cfg(target_arch = "x86_64")]
+use super::lanes::Avx4;
+use super::lanes::{LANES, Real, V3};
 use super::neighbor::{NeighborList, PairSlot};
 use super::params::{DIAMETER, INERTIA, MASS, Model, Params, RADIUS};
 use crate::error::{Error, Result};
 
-/// Position, velocity and angular velocity of one grain.
+/// Position, velocity and angular velocity of one grain (`repr(C)`: the AVX2 gather of the pair kernel
+/// loads four consecutive components from a field).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[repr(C)]
 pub struct Kinematics {
     /// Centre position [d].
     pub x: Vector3<f64>,
@@ -1183,13 +1187,22 @@ macro_rules! with_avx2 {
     };
 }
 
+/// Whether the CPU has AVX2 (the check is cached by the standard library).
+#[inline(always)]
+fn avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
 /// Contact forces of a run of pairs; returns the largest overlap.
 fn pair_kernel(pairs: &mut [PairSlot], kin: &[Kinematics], sl: &[SleepSlot], c: &StepConsts) -> f64 {
     // Pairs of sleeping grains are skipped only by a build of its own, so the plain loop stays as it was.
     if c.sleep.is_some() && c.skip_sleeping {
-        pair_kernel_simd::<true>(pairs, kin, sl, c)
+        pair_kernel_simd::<true>(pairs, kin, sl, c, avx2())
     } else {
-        pair_kernel_simd::<false>(pairs, kin, sl, c)
+        pair_kernel_simd::<false>(pairs, kin, sl, c, avx2())
     }
 }
 
@@ -1199,22 +1212,27 @@ with_avx2! {
         kin: &[Kinematics],
         sl: &[SleepSlot],
         c: &StepConsts,
+        wide: bool,
     ) -> f64
 }
 
 /// Per block of pairs, two passes: the distance test over every listed pair (a contact that opened drops
 /// its history), then the contact law on the touching pairs, `LANES` at a time (module `lanes`: the same
 /// bits as one at a time). With sleeping grains, a pair of two sleeping grains keeps its slot: neither
-/// moved, so the law would give the same force.
+/// moved, so the law would give the same force. `wide`: the law through `contact_lanes_avx2` (only when
+/// the CPU has AVX2), else `contact_lanes`.
 #[inline(always)]
 fn pair_kernel_body<const SKIP: bool>(
     pairs: &mut [PairSlot],
     kin: &[Kinematics],
     sl: &[SleepSlot],
     c: &StepConsts,
+    wide: bool,
 ) -> f64 {
     let mut max_overlap = 0.0f64;
     let mut touching = [0u32; PAIR_CHUNK];
+    // Checked here too, so no caller can pick the AVX2 path on a CPU without it.
+    let wide = wide && avx2();
     for block in pairs.chunks_mut(PAIR_CHUNK) {
         let mut nt = 0;
         for (k, p) in block.iter_mut().enumerate() {
@@ -1231,8 +1249,124 @@ fn pair_kernel_body<const SKIP: bool>(
             }
         }
         for group in touching[..nt].chunks(LANES) {
+            #[cfg(target_arch = "x86_64")]
+            if wide {
+                // SAFETY: `wide` only when the CPU has AVX2 (checked above).
+                max_overlap = max_overlap.max(unsafe { contact_lanes_avx2(block, group, kin, c) });
+                continue;
+            }
             max_overlap = max_overlap.max(contact_lanes(block, group, kin, c));
         }
+    }
+    max_overlap
+}
+
+/// The law of a pair from d = x_i − x_j, v_i − v_j, (ω_i + ω_j) r and the history ξ (updated): the force,
+/// its tangential part and the torque on i, and the overlap; as `pair_geometry`, `ContactLaw::force` and
+/// `torque` compute them, for one pair or several in lanes.
+#[inline(always)]
+fn pair_law<R: Real>(
+    d: V3<R>,
+    rel: V3<R>,
+    spin: V3<R>,
+    hist: &mut V3<R>,
+    c: &StepConsts,
+) -> (V3<R>, V3<R>, V3<R>, R) {
+    // As `pair_geometry`: n = d (1/r), δ = d − r.
+    let r = d.norm_squared().sqrt();
+    let n = d * (R::splat(1.0) / r);
+    let overlap = R::splat(DIAMETER) - r;
+    let m_eff = R::splat(0.5 * MASS);
+    let (fn_vec, ft) = c
+        .law
+        .force_lanes(n, overlap, rel, spin, m_eff, hist, c.dt, c.update_history);
+    // As `torque`: −(n × F_t) r.
+    let tq = -(n.cross(ft)) * R::splat(RADIUS);
+    (fn_vec + ft, ft, tq, overlap)
+}
+
+/// `contact_lanes` with AVX2: each 3-vector is one 4-wide load (the next field's first component rides
+/// along in the fourth lane and is dropped), the differences and sums are taken 4 components at a time, a
+/// 4 × 4 transpose puts the pairs in lanes, and the law runs on `Avx4`; the results go back by transposes
+/// into 4-wide stores of each pair's 13 contiguous fields. The same IEEE operations per component as the
+/// scalar law, so the same bits.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn contact_lanes_avx2(
+    block: &mut [PairSlot],
+    group: &[u32],
+    kin: &[Kinematics],
+    c: &StepConsts,
+) -> f64 {
+    use std::arch::x86_64::*;
+    /// Rows r0..r3 ↔ columns: lane l of output k is component k of row l.
+    #[inline(always)]
+    fn transpose(r: [__m256d; 4]) -> [__m256d; 4] {
+        // SAFETY: AVX is enabled in the one caller (`target_feature` above).
+        unsafe {
+            let (t0, t1) = (_mm256_unpacklo_pd(r[0], r[1]), _mm256_unpackhi_pd(r[0], r[1]));
+            let (t2, t3) = (_mm256_unpacklo_pd(r[2], r[3]), _mm256_unpackhi_pd(r[2], r[3]));
+            [
+                _mm256_permute2f128_pd::<0x20>(t0, t2),
+                _mm256_permute2f128_pd::<0x20>(t1, t3),
+                _mm256_permute2f128_pd::<0x31>(t0, t2),
+                _mm256_permute2f128_pd::<0x31>(t1, t3),
+            ]
+        }
+    }
+    let v3 = |c: [__m256d; 4], k: usize| V3::new(Avx4(c[k]), Avx4(c[k + 1]), Avx4(c[k + 2]));
+    let zero = _mm256_setzero_pd();
+    let (mut d, mut rel, mut spin, mut hist) = ([zero; 4], [zero; 4], [zero; 4], [zero; 4]);
+    let radius = _mm256_set1_pd(RADIUS);
+    for l in 0..LANES {
+        let p = &block[group[if l < group.len() { l } else { 0 }] as usize];
+        let (a, b) = (&kin[p.i as usize], &kin[p.j as usize]);
+        // SAFETY: `Kinematics` and `PairSlot` are `repr(C)` with x followed by v, v by w and `history` by
+        // `force`, so every 4-wide load stays inside its struct; the one for ω starts at v.z.
+        unsafe {
+            let (pa, pb) = (
+                (a as *const Kinematics).cast::<f64>(),
+                (b as *const Kinematics).cast::<f64>(),
+            );
+            let load = |q: *const f64| _mm256_loadu_pd(q);
+            d[l] = _mm256_sub_pd(load(pa), load(pb));
+            rel[l] = _mm256_sub_pd(load(pa.add(3)), load(pb.add(3)));
+            spin[l] = _mm256_mul_pd(_mm256_add_pd(load(pa.add(5)), load(pb.add(5))), radius);
+            hist[l] = load((p as *const PairSlot).cast::<f64>().add(1));
+        }
+    }
+    let mut h = v3(transpose(hist), 0);
+    let (force, ft, tq, overlap) = pair_law(
+        v3(transpose(d), 0),
+        v3(transpose(rel), 0),
+        v3(transpose(spin), 1),
+        &mut h,
+        c,
+    );
+    // Each pair's history, force, tangential force, torque and overlap are 13 contiguous f64 (`repr(C)`):
+    // three transposes give them as rows of 4, stored whole, and the overlap alone.
+    let rows = [
+        transpose([h.x.0, h.y.0, h.z.0, force.x.0]),
+        transpose([force.y.0, force.z.0, ft.x.0, ft.y.0]),
+        transpose([ft.z.0, tq.x.0, tq.y.0, tq.z.0]),
+    ];
+    let ov = overlap.to_array();
+    let mut max_overlap = 0.0f64;
+    for (l, &k) in group.iter().enumerate() {
+        let p = &mut block[k as usize];
+        // SAFETY: as the loads above; the three stores cover history, force, tangential and torque.
+        unsafe {
+            let base = (p as *mut PairSlot).cast::<f64>().add(1);
+            _mm256_storeu_pd(base, rows[0][l]);
+            _mm256_storeu_pd(base.add(4), rows[1][l]);
+            _mm256_storeu_pd(base.add(8), rows[2][l]);
+        }
+        p.overlap = ov[l];
+        max_overlap = max_overlap.max(ov[l]);
     }
     max_overlap
 }
@@ -1250,17 +1384,7 @@ fn contact_lanes(block: &mut [PairSlot], group: &[u32], kin: &[Kinematics], c: &
         spin.set_lane(l, &((a.w + b.w) * RADIUS));
         hist.set_lane(l, &p.history);
     }
-    // As `pair_geometry`: n = d (1/r), δ = d − r.
-    let r = d.norm_squared().sqrt();
-    let n = d * (F4::splat(1.0) / r);
-    let overlap = F4::splat(DIAMETER) - r;
-    let m_eff = F4::splat(0.5 * MASS);
-    let (fn_vec, ft) = c
-        .law
-        .force_lanes(n, overlap, rel, spin, m_eff, &mut hist, c.dt, c.update_history);
-    let force = fn_vec + ft;
-    // As `torque`: −(n × F_t) r.
-    let tq = -(n.cross(ft)) * F4::splat(RADIUS);
+    let (force, ft, tq, overlap) = pair_law(d, rel, spin, &mut hist, c);
     let mut max_overlap = 0.0f64;
     for (l, &k) in group.iter().enumerate() {
         let p = &mut block[k as usize];
@@ -1570,11 +1694,12 @@ mod tests {
                 touching > 100 && sliding > 5,
                 "{touching} touching, {sliding} sliding"
             );
-            // The dispatched kernel (AVX2 here when the CPU has it) and the plain build of the same body.
+            // The dispatched kernel (on a CPU with AVX2: `contact_lanes_avx2` on `Avx4` lanes) and the plain
+            // build of the same body with the portable `contact_lanes` on `F4` lanes.
             let mut lanes = e.nlist.pairs.clone();
             pair_kernel(&mut lanes, &kin, &e.sleepers, &c);
             let mut plain = e.nlist.pairs.clone();
-            pair_kernel_body::<false>(&mut plain, &kin, &e.sleepers, &c);
+            pair_kernel_body::<false>(&mut plain, &kin, &e.sleepers, &c, false);
             assert!(
                 bits(&lanes) == bits(&expected),
                 "lane kernel differs from the scalar law"

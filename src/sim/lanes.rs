@@ -118,6 +118,90 @@ impl Real for F4 {
     }
 }
 
+/// Four `f64` lanes in one AVX register, for the AVX2 build of the pair kernel: one instruction per
+/// operation, where LLVM splits the loops of `F4` into a mix of 2-wide, scalar and shuffle instructions.
+/// Each operation is the IEEE operation of the scalar code (negation and |x| flip or clear the sign bit, as
+/// for `f64`), so the bits are the same.
+///
+/// Only code compiled with AVX2 enabled and run after checking that the CPU has it may use this type: its
+/// operations are AVX instructions (the pair kernel's `contact_lanes_avx2` is the one user).
+#[cfg(target_arch = "x86_64")]
+#[derive(Debug, Clone, Copy)]
+pub struct Avx4(pub std::arch::x86_64::__m256d);
+
+#[cfg(target_arch = "x86_64")]
+mod avx {
+    // SAFETY (every `unsafe` block of this module): AVX instructions on `Avx4`, whose only user runs with
+    // AVX2 checked and enabled (see `Avx4`).
+    use std::arch::x86_64::*;
+    use std::ops::{Add, Div, Mul, Neg, Sub};
+
+    use super::{Avx4, Real};
+
+    macro_rules! avx_op {
+        ($tr:ident, $m:ident, $intr:ident) => {
+            impl $tr for Avx4 {
+                type Output = Avx4;
+                #[inline(always)]
+                fn $m(self, o: Avx4) -> Avx4 {
+                    unsafe { Avx4($intr(self.0, o.0)) }
+                }
+            }
+        };
+    }
+    avx_op!(Add, add, _mm256_add_pd);
+    avx_op!(Sub, sub, _mm256_sub_pd);
+    avx_op!(Mul, mul, _mm256_mul_pd);
+    avx_op!(Div, div, _mm256_div_pd);
+
+    impl Neg for Avx4 {
+        type Output = Avx4;
+        #[inline(always)]
+        fn neg(self) -> Avx4 {
+            unsafe { Avx4(_mm256_xor_pd(self.0, _mm256_set1_pd(-0.0))) }
+        }
+    }
+
+    impl Real for Avx4 {
+        type Mask = __m256d;
+        #[inline(always)]
+        fn splat(x: f64) -> Self {
+            unsafe { Avx4(_mm256_set1_pd(x)) }
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            unsafe { Avx4(_mm256_andnot_pd(_mm256_set1_pd(-0.0), self.0)) }
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            unsafe { Avx4(_mm256_sqrt_pd(self.0)) }
+        }
+        #[inline(always)]
+        fn gt(self, o: Self) -> __m256d {
+            // Ordered: false where either is NaN, as `>` on f64.
+            unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn any(m: __m256d) -> bool {
+            unsafe { _mm256_movemask_pd(m) != 0 }
+        }
+        #[inline(always)]
+        fn select(m: __m256d, a: Self, b: Self) -> Self {
+            unsafe { Avx4(_mm256_blendv_pd(b.0, a.0, m)) }
+        }
+    }
+
+    impl Avx4 {
+        /// The lanes as an array.
+        #[inline(always)]
+        pub fn to_array(self) -> [f64; 4] {
+            let mut out = [0.0; 4];
+            unsafe { _mm256_storeu_pd(out.as_mut_ptr(), self.0) };
+            out
+        }
+    }
+}
+
 /// A 3-vector of `R`; its products are nalgebra's, operation for operation (dot = (x x' + y y') + z z',
 /// cross = (y z' − z y', z x' − x z', x y' − y x')), so the scalar instance reproduces `Vector3` bits.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -255,6 +339,34 @@ mod tests {
         }
         let q: Vector3<f64> = (va / 3.0).into();
         assert_eq!(q, a / 3.0);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx_lanes_have_the_bits_of_f64() {
+        if !std::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let a = [0.1, -1.0 / 3.0, f64::NAN, -0.0];
+        let b = [2.0 / 7.0, 0.3, 1.0, 5e-324];
+        let (va, vb) = (
+            Avx4(unsafe { std::arch::x86_64::_mm256_loadu_pd(a.as_ptr()) }),
+            Avx4(unsafe { std::arch::x86_64::_mm256_loadu_pd(b.as_ptr()) }),
+        );
+        let bits = |v: Avx4| v.to_array().map(f64::to_bits);
+        let each = |f: fn(f64, f64) -> f64| std::array::from_fn::<u64, 4, _>(|l| f(a[l], b[l]).to_bits());
+        assert_eq!(bits(va + vb), each(|x, y| x + y));
+        assert_eq!(bits(va - vb), each(|x, y| x - y));
+        assert_eq!(bits(va * vb), each(|x, y| x * y));
+        assert_eq!(bits(va / vb), each(|x, y| x / y));
+        assert_eq!(bits(-va), each(|x, _| -x));
+        assert_eq!(bits(va.abs()), each(|x, _| x.abs()));
+        assert_eq!(bits(vb.sqrt()), each(|_, y| y.sqrt()));
+        let m = va.gt(vb);
+        let picked = Avx4::select(m, va, vb);
+        assert_eq!(bits(picked), each(|x, y| if x > y { x } else { y }));
+        assert!(Avx4::any(m) == a.iter().zip(&b).any(|(x, y)| x > y));
+        assert!(!Avx4::any(Avx4::splat(1.0).gt(Avx4::splat(2.0))));
     }
 
     #[test]

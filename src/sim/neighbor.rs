@@ -8,8 +8,10 @@
 
 use nalgebra::Vector3;
 
-/// State of one listed pair (i < j): its tangential history and the forces of the last evaluation.
+/// State of one listed pair (i < j): its tangential history and the forces of the last evaluation
+/// (`repr(C)`: the AVX2 gather of the pair kernel loads `history` 4 components wide).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
 pub struct PairSlot {
     /// First grain (smaller id).
     pub i: u32,

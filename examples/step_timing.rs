@@ -1,0 +1,70 @@
+//! Engine speed on fixed work, for comparing two builds on a noisy machine: the same prepared pack (cached in
+//! a file), then repeatedly 10 000 steps at rest and a Γ = 16 cycle followed by 150 000 steps of flight and
+//! landing; prints the fastest and the median repetition of each, one thread (diagnostic).
+//!
+//! `cargo run --release --example step_timing -- WIDTH N REPS PACK_FILE [rest]` (`rest`: only the steps at
+//! rest, for an instruction count under `valgrind --tool=callgrind`)
+use std::path::Path;
+use std::time::Instant;
+
+use tapas::run::checkpoint::{self, Checkpoint, Position};
+use tapas::run::config::TapConfig;
+use tapas::run::simulate::run_cycle;
+use tapas::sim::pack::{StaticCriterion, settled_pack};
+use tapas::sim::{Engine, Params};
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let width: f64 = args[0].parse().unwrap();
+    let n: usize = args[1].parse().unwrap();
+    let reps: usize = args[2].parse().unwrap();
+    let file = Path::new(&args[3]);
+    let rest_only = args.get(4).is_some_and(|a| a == "rest");
+    let params = Params {
+        width,
+        ..Params::default()
+    };
+    let snap = if file.exists() {
+        checkpoint::load(file).unwrap().snapshot
+    } else {
+        let e = settled_pack(&params, n, 1, &StaticCriterion::default(), 3_000_000).unwrap();
+        let c = Checkpoint {
+            position: Position {
+                taps_done: 0,
+                gamma_index: 0,
+                tap_in_gamma: 0,
+            },
+            snapshot: e.snapshot(),
+        };
+        checkpoint::save(file, &c).unwrap();
+        c.snapshot
+    };
+    let tap = TapConfig::default();
+    let (mut rest, mut tapped) = (Vec::new(), Vec::new());
+    let mut check = 0.0;
+    for _ in 0..reps {
+        let mut e = Engine::from_snapshot(params.clone(), &snap, 1).unwrap();
+        let t = Instant::now();
+        e.run(10_000).unwrap();
+        rest.push(t.elapsed().as_secs_f64());
+        if rest_only {
+            tapped.push(0.0);
+            continue;
+        }
+        let mut e = Engine::from_snapshot(params.clone(), &snap, 1).unwrap();
+        let t = Instant::now();
+        run_cycle(&mut e, tap.amplitude(16.0), tap.omega()).unwrap();
+        e.run(150_000).unwrap();
+        tapped.push(t.elapsed().as_secs_f64());
+        check = e.center_of_mass_z();
+    }
+    let stats = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        (v[0], v[v.len() / 2])
+    };
+    let (r0, rm) = stats(&mut rest);
+    let (t0, tm) = stats(&mut tapped);
+    println!(
+        "N = {n}: rest 10000 steps min {r0:.3} s median {rm:.3} s; tap 16 + 150000 steps min {t0:.3} s median {tm:.3} s; z_cm after {check:.12}"
+    );
+}
