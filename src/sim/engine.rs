@@ -1210,9 +1210,9 @@ fn avx2() -> bool {
 fn pair_kernel(pairs: &mut [PairSlot], kin: &[Kinematics], sl: &[SleepSlot], c: &StepConsts) -> f64 {
     // Pairs of sleeping grains are skipped only by a build of its own, so the plain loop stays as it was.
     if c.sleep.is_some() && c.skip_sleeping {
-        pair_kernel_simd::<true>(pairs, kin, sl, c, avx2())
+        pair_kernel_simd::<true>(pairs, kin, sl, c, true)
     } else {
-        pair_kernel_simd::<false>(pairs, kin, sl, c, avx2())
+        pair_kernel_simd::<false>(pairs, kin, sl, c, true)
     }
 }
 
@@ -1229,8 +1229,8 @@ with_avx2! {
 /// Per block of pairs, two passes: the distance test over every listed pair (a contact that opened drops
 /// its history), then the contact law on the touching pairs, `LANES` at a time (module `lanes`: the same
 /// bits as one at a time). With sleeping grains, a pair of two sleeping grains keeps its slot: neither
-/// moved, so the law would give the same force. `wide`: the law through `contact_lanes_avx2` (only when
-/// the CPU has AVX2), else `contact_lanes`.
+/// moved, so the law would give the same force. `wide`: the law may go through `contact_lanes_avx2`, which
+/// it does when the CPU has AVX2; else (and with `wide = false`) through the portable `contact_lanes`.
 #[inline(always)]
 fn pair_kernel_body<const SKIP: bool>(
     pairs: &mut [PairSlot],
@@ -1241,7 +1241,7 @@ fn pair_kernel_body<const SKIP: bool>(
 ) -> f64 {
     let mut max_overlap = 0.0f64;
     let mut touching = [0u32; PAIR_CHUNK];
-    // Checked here too, so no caller can pick the AVX2 path on a CPU without it.
+    // The one check: no caller can pick the AVX2 path on a CPU without it.
     let wide = wide && avx2();
     for block in pairs.chunks_mut(PAIR_CHUNK) {
         let mut nt = 0;
