@@ -142,6 +142,103 @@ impl ContactLaw {
     }
 }
 
+/// Forces of a contact whose normal is a constant ±e_A (a wall of the cell), with the grain's torque.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxisForce {
+    /// Normal plus tangential force on the grain.
+    pub total: Vector3<f64>,
+    /// Tangential force F_t.
+    pub tangential: Vector3<f64>,
+    /// Torque on the grain, −r n × F_t (its A component is zero).
+    pub torque: Vector3<f64>,
+}
+
+impl ContactLaw {
+    /// The law for a contact whose normal `c.normal` is ±e_A (the walls of the cell, `A` = 0, 1, 2 for x,
+    /// y, z), with the torque on a grain of radius `radius`: the bits of `force` and `torque` in every
+    /// value the engine keeps (history, total and tangential force), and the same torque up to the signs
+    /// of its zero components, which only ever add to a sum.
+    ///
+    /// Why it is exact: every product of a zero component of n is a signed zero added to, or subtracted
+    /// from, a non-zero term of the same sum, which leaves that term's bits. So when the inputs that meet
+    /// those zeros are non-zero (the relative velocity, the spin and the history components across the
+    /// normal) the law reduces to its two tangential components: v_t,b = r_b − s ω_c, v_t,c = r_c + s ω_b
+    /// (s = n_A, b and c the next axes in cyclic order), v_t,A = +0, ξ_A = +0 after the projection, and
+    /// F_t,A = −0. Otherwise (a contact's first step, a grain exactly at rest, the planar model) and when
+    /// the history is not updated, it is `force` itself.
+    #[inline(always)]
+    pub fn force_axis<const A: usize>(
+        &self,
+        c: &ContactInput,
+        history: &mut Vector3<f64>,
+        dt: f64,
+        update_history: bool,
+        radius: f64,
+    ) -> AxisForce {
+        let (b, cc) = ((A + 1) % 3, (A + 2) % 3);
+        let (n, r, w) = (c.normal, c.rel_velocity, c.spin);
+        let xi = *history;
+        let exact = update_history
+            && r[A] != 0.0
+            && r[b] != 0.0
+            && r[cc] != 0.0
+            && w[b] != 0.0
+            && w[cc] != 0.0
+            && xi[b] != 0.0
+            && xi[cc] != 0.0;
+        if !exact {
+            let f = self.force(c, history, dt, update_history);
+            return AxisForce {
+                total: f.normal + f.tangential,
+                tangential: f.tangential,
+                torque: torque(radius, &n, &f.tangential),
+            };
+        }
+        let s = n[A];
+        // The steps of `force_lanes` with the zero products left out (see above).
+        let vn = r[A] * s;
+        let fn_scalar = self.kn * c.overlap - c.m_eff * self.gamma_n * vn;
+        let vt_b = r[b] - w[cc] * s;
+        let vt_c = r[cc] + w[b] * s;
+        let mut xb = xi[b] + vt_b * dt;
+        let mut xc = xi[cc] + vt_c * dt;
+        let mut xa = 0.0;
+        let ct = c.m_eff * self.gamma_t;
+        let (db, dc) = (vt_b * ct, vt_c * ct);
+        let mut fb = -(xb * self.kt + db);
+        let mut fc = -(xc * self.kt + dc);
+        let mut fa = -0.0;
+        let cap = self.mu * fn_scalar.abs();
+        // The A term of |F_t|² is +0; a sum of two terms does not depend on their order.
+        let ft_sq = fb * fb + fc * fc;
+        if ft_sq > cap * cap {
+            let scale = cap / ft_sq.sqrt();
+            fb *= scale;
+            fc *= scale;
+            if self.kt > 0.0 {
+                xb = -(fb + db) / self.kt;
+                xc = -(fc + dc) / self.kt;
+                // −(F_t,A + 0)/k_t with F_t,A = −0.
+                xa = -0.0;
+            }
+            fa *= scale;
+        }
+        let mut h = Vector3::zeros();
+        let mut ft = Vector3::zeros();
+        let mut tq = Vector3::zeros();
+        (h[A], h[b], h[cc]) = (xa, xb, xc);
+        (ft[A], ft[b], ft[cc]) = (fa, fb, fc);
+        // −(n × F_t) r: (n × F_t)_b = −s F_t,c and (n × F_t)_c = s F_t,b, negated, then times r.
+        (tq[b], tq[cc]) = ((fc * s) * radius, (-(fb * s)) * radius);
+        *history = h;
+        AxisForce {
+            total: n * fn_scalar + ft,
+            tangential: ft,
+            torque: tq,
+        }
+    }
+}
+
 /// Unit normal (from j to i) and overlap of two grains of diameter `diameter` with centres `xi`, `xj`, or
 /// `None` when they do not touch. The one place this geometry is computed (engine and reference).
 #[inline(always)]
@@ -175,6 +272,74 @@ mod tests {
             gamma_t: 100.0,
             mu: 0.5,
         }
+    }
+
+    /// `force_axis` against `force` and `torque` over random contacts with each wall normal: the same bits
+    /// in history, total and tangential force, the same torque values; the inputs include exact zeros
+    /// (the general path), sticking and sliding contacts, tiny and large velocities.
+    #[test]
+    fn axis_law_has_the_bits_of_the_general_law() {
+        use rand::{RngExt, SeedableRng};
+        let l = law();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let normals = [
+            Vector3::x(),
+            -Vector3::x(),
+            Vector3::y(),
+            -Vector3::y(),
+            Vector3::z(),
+            -Vector3::z(),
+        ];
+        let value = |rng: &mut rand_chacha::ChaCha8Rng| -> f64 {
+            match rng.random_range(0..20) {
+                0 => 0.0,
+                1 => -0.0,
+                k => {
+                    let sign = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+                    sign * 10f64.powf(rng.random_range(-9.0..1.0)) * if k == 2 { 1e-6 } else { 1.0 }
+                }
+            }
+        };
+        let (mut general, mut sliding) = (0, 0);
+        for case in 0..200_000 {
+            let n = normals[case % 6];
+            let v3 = |rng: &mut rand_chacha::ChaCha8Rng| Vector3::new(value(rng), value(rng), value(rng));
+            let c = ContactInput {
+                normal: n,
+                overlap: 10f64.powf(rng.random_range(-8.0..-2.0)),
+                rel_velocity: v3(&mut rng),
+                spin: v3(&mut rng),
+                m_eff: 1.0,
+            };
+            // A wall history is tangential: its normal component is a zero of either sign.
+            let mut h0 = v3(&mut rng) * 1e-3;
+            let a = (0..3).find(|&k| n[k] != 0.0).unwrap();
+            h0[a] = if rng.random_bool(0.5) { 0.0 } else { -0.0 };
+            let update = case % 7 != 0;
+            let (mut h_ref, mut h_axis) = (h0, h0);
+            let f = l.force(&c, &mut h_ref, 1e-4, update);
+            let f_axis = match a {
+                0 => l.force_axis::<0>(&c, &mut h_axis, 1e-4, update, 0.5),
+                1 => l.force_axis::<1>(&c, &mut h_axis, 1e-4, update, 0.5),
+                _ => l.force_axis::<2>(&c, &mut h_axis, 1e-4, update, 0.5),
+            };
+            let bits = |v: &Vector3<f64>| v.map(f64::to_bits);
+            let ctx = format!("case {case}: n {n:?}, input {c:?}, history {h0:?}");
+            assert_eq!(bits(&h_axis), bits(&h_ref), "history, {ctx}");
+            assert_eq!(
+                bits(&f_axis.total),
+                bits(&(f.normal + f.tangential)),
+                "total, {ctx}"
+            );
+            assert_eq!(bits(&f_axis.tangential), bits(&f.tangential), "tangential, {ctx}");
+            assert_eq!(f_axis.torque, torque(0.5, &n, &f.tangential), "torque, {ctx}");
+            let all_nonzero = c.rel_velocity.iter().chain(c.spin.iter()).all(|&x| x != 0.0);
+            general += usize::from(!all_nonzero || !update);
+            sliding += usize::from(f.tangential.norm() >= 0.999 * l.mu * f.normal.norm());
+        }
+        // Both paths and both regimes were exercised.
+        assert!(general > 20_000 && general < 180_000, "general path {general}");
+        assert!(sliding > 10_000 && sliding < 190_000, "sliding {sliding}");
     }
 
     #[test]

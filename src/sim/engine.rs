@@ -29,7 +29,7 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use super::cell::{Cell, Drive, N_WALLS, WALLS, Wall};
-use super::contact::{ContactInput, ContactLaw, torque};
+use super::contact::{ContactInput, ContactLaw};
 use super::flight;
 #[cfg(target_arch = "x86_64")]
 use super::lanes::Avx4;
@@ -1544,13 +1544,17 @@ fn wall_contact(
             spin: g.w * RADIUS,
             m_eff: MASS, // the wall's mass is infinite (LAMMPS fix wall/gran: meff = m_i)
         };
-        let cf = c.law.force(&input, &mut ws.history[s], c.dt, c.update_history);
-        let total = cf.normal + cf.tangential;
-        ws.force[s] = total;
+        let (h, dt, update) = (&mut ws.history[s], c.dt, c.update_history);
+        let cf = match w {
+            Wall::Left | Wall::Right => c.law.force_axis::<0>(&input, h, dt, update, RADIUS),
+            Wall::Front | Wall::Back => c.law.force_axis::<1>(&input, h, dt, update, RADIUS),
+            Wall::Base => c.law.force_axis::<2>(&input, h, dt, update, RADIUS),
+        };
+        ws.force[s] = cf.total;
         ws.tangential[s] = cf.tangential;
         ws.overlap[s] = overlap;
-        acc.0 += total;
-        acc.1 += torque(RADIUS, &normal, &cf.tangential);
+        acc.0 += cf.total;
+        acc.1 += cf.torque;
         acc.2 = acc.2.max(overlap);
     } else if ws.overlap[s] > 0.0 {
         ws.history[s] = Vector3::zeros();
@@ -1634,7 +1638,7 @@ fn drift_kernel_body<const OPT: bool>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::contact::{ContactInput, pair_geometry};
+    use crate::sim::contact::{ContactInput, pair_geometry, torque};
     use crate::sim::pack::{DEFAULT_AREA_FRACTION, random_column};
 
     /// The one-at-a-time evaluation the lane kernel replaces: `pair_geometry`, `ContactLaw::force`, `torque`.
