@@ -10,7 +10,8 @@
 //! forces at the new positions with the half-step velocities; half-kick. Forces are computed per pair (the
 //! touching pairs four at a time in SIMD lanes, module `lanes`, with the bits of one at a time) and then
 //! summed per grain in a fixed order (CSR rows), so the result is bit-identical whatever the number of
-//! threads.
+//! threads. The walls, whose normals are axes, use the law without the products of the normals' zero
+//! components (`ContactLaw::force_axis`, the same bits).
 //!
 //! Free grains (opt-in, `Params::ballistic_grains`, once the cell is at rest): at a list build, a grain with
 //! no listed neighbour cannot touch another grain before the next build, nor a wall before its own exit
