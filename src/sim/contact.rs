@@ -207,7 +207,8 @@ impl ContactLaw {
         let (db, dc) = (vt_b * ct, vt_c * ct);
         let mut fb = -(xb * self.kt + db);
         let mut fc = -(xc * self.kt + dc);
-        let mut fa = -0.0;
+        // −(ξ_A k_t + v_t,A γ_t m) = −(+0 + +0); scaling it to the cap below (scale ≥ 0) keeps −0.
+        let fa = -0.0;
         let cap = self.mu * fn_scalar.abs();
         // The A term of |F_t|² is +0; a sum of two terms does not depend on their order.
         let ft_sq = fb * fb + fc * fc;
@@ -221,7 +222,6 @@ impl ContactLaw {
                 // −(F_t,A + 0)/k_t with F_t,A = −0.
                 xa = -0.0;
             }
-            fa *= scale;
         }
         let mut h = Vector3::zeros();
         let mut ft = Vector3::zeros();
