@@ -304,9 +304,14 @@ pub struct LeversArgs {
     /// Only the paired settle levers (no separate chains for dt, skin and the model).
     #[arg(long)]
     pub no_chains: bool,
-    /// Only the levers whose names contain one of these strings (the reference always runs), e.g. `dt`.
+    /// Only the levers whose names contain one of these strings (the reference always runs), e.g. `dt`;
+    /// `=NAME` keeps only the lever named exactly NAME (`=dt 2e-4`: the chain, not the settle step).
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<String>,
+    /// Only the single-collision table: restitution and friction of one collision against the time step,
+    /// averaged over this many phases of the first contact (a few seconds; no taps).
+    #[arg(long, value_name = "PHASES")]
+    pub collisions: Option<usize>,
     /// Tasks at a time (each single-threaded, timed in CPU seconds).
     #[arg(long, default_value_t = 2)]
     pub jobs: usize,
@@ -834,7 +839,16 @@ fn run_levers(a: &LeversArgs) -> anyhow::Result<()> {
         ..Default::default()
     };
     layer.validate()?;
-    let keep = |name: &str| a.only.is_empty() || a.only.iter().any(|o| name.contains(o.as_str()));
+    if let Some(phases) = a.collisions {
+        return run_collisions(a, phases);
+    }
+    let keep = |name: &str| {
+        a.only.is_empty()
+            || a.only.iter().any(|o| match o.strip_prefix('=') {
+                Some(exact) => name == exact,
+                None => name.contains(o.as_str()),
+            })
+    };
     let p = LeversParams {
         width: a.width,
         height: a.height,
@@ -866,6 +880,25 @@ fn run_levers(a: &LeversArgs) -> anyhow::Result<()> {
         env!("CARGO_PKG_VERSION"),
         t0.elapsed().as_secs_f64(),
         a.jobs
+    );
+    print_and_save(&text, a.out.as_deref())
+}
+
+/// The time steps of the collision table: the model's limit (20 steps per contact) down to 1/8 of the
+/// paper's step.
+const COLLISION_DTS: [f64; 6] = [3.5e-4, 2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5];
+
+fn run_collisions(a: &LeversArgs, phases: usize) -> anyhow::Result<()> {
+    if phases == 0 {
+        anyhow::bail!("--collisions: the number of phases must be at least 1");
+    }
+    let t0 = Instant::now();
+    let base = crate::sim::Params::default();
+    let text = format!(
+        "{}\n(tapas {} levers --collisions {phases}, {:.2} s)\n",
+        crate::sim::collision::collision_table(&base, &COLLISION_DTS, phases)?,
+        env!("CARGO_PKG_VERSION"),
+        t0.elapsed().as_secs_f64()
     );
     print_and_save(&text, a.out.as_deref())
 }

@@ -4,6 +4,7 @@ mod common;
 
 use common::{params, v3};
 use tapas::sim::cell::Wall;
+use tapas::sim::collision::collisions;
 use tapas::sim::{Engine, Model, Params};
 
 /// Runs a head-on collision of grains 0 and 1 approaching along x at relative speed `u`;
@@ -82,7 +83,9 @@ fn head_on_grain_grain_restitution_and_duration() {
 
 #[test]
 fn head_on_restitution_at_the_paper_time_step() {
-    // dt = 1e-4 (71 steps per contact): measured e_n = 0.5936, +1.3 % from the closed form.
+    // dt = 1e-4 (71 steps per contact): measured e_n = 0.5936, +1.3 % from the closed form. The gap
+    // is a whole number of steps' travel, so the contact begins at zero overlap, a degenerate phase: any
+    // other phase gives 0.5847 (`tapas levers --collisions`).
     let p = Params {
         gravity: 0.0,
         ..params(Model::Quasi2d, 27.3)
@@ -164,4 +167,48 @@ fn free_flight_matches_parabola() {
     }
     // Velocity Verlet is exact for a constant force: only rounding remains.
     assert!(worst < 1e-10, "largest deviation from the parabola {worst}");
+}
+
+#[test]
+fn dissipative_collisions_converge_at_first_order_in_the_time_step() {
+    // Velocity Verlet evaluates the dashpots with half-step velocities, so restitution and friction carry
+    // an O(δt) error (LAMMPS's `fix nve/sphere` does the same). Halving δt must halve the error: a ratio
+    // near 2, not 1 (no convergence) nor 4 (second order). Averaged over 32 contact phases.
+    let base = params(Model::Quasi2d, 27.3);
+    let dts = [2e-4, 1e-4, 5e-5, 2.5e-5];
+    let runs: Vec<_> = dts.iter().map(|&dt| collisions(&base, dt, 32).unwrap()).collect();
+    let (e_pair, e_wall) = (base.restitution(0.5), base.restitution(1.0));
+    let pair: Vec<f64> = runs.iter().map(|r| r.e_pair - e_pair).collect();
+    let wall: Vec<f64> = runs.iter().map(|r| r.e_wall - e_wall).collect();
+    // The oblique impact has no closed form: successive differences f(2δt) − f(δt) halve at first order.
+    let diffs = |f: &dyn Fn(&tapas::sim::collision::CollisionOutcome) -> f64| -> Vec<f64> {
+        runs.windows(2).map(|w| f(&w[0]) - f(&w[1])).collect()
+    };
+    let tangential = diffs(&|r| r.tangential);
+    let spin = diffs(&|r| r.spin);
+    for (name, err) in [
+        ("e_n grain–grain", &pair),
+        ("e_n grain–wall", &wall),
+        ("v_t'/v_t", &tangential),
+        ("ω r / v_t", &spin),
+    ] {
+        for w in err.windows(2) {
+            let ratio = w[0] / w[1];
+            assert!(
+                (1.3..3.0).contains(&ratio),
+                "{name}: errors {err:?}, ratio {ratio} on halving δt"
+            );
+        }
+    }
+    // At the paper's step: the restitutions 0.2–0.3 % below the closed forms (measured −0.0013, −0.0015).
+    assert!(
+        pair[1] < 0.0 && pair[1] > -2e-3,
+        "e_n grain–grain error {}",
+        pair[1]
+    );
+    assert!(
+        wall[1] < 0.0 && wall[1] > -2e-3,
+        "e_n grain–wall error {}",
+        wall[1]
+    );
 }

@@ -1,6 +1,7 @@
 //! The discrete-element engine of the tapped quasi-2D cell (DESIGN §1, the paper's Sec. II).
 
 pub mod cell;
+pub mod collision;
 pub mod contact;
 pub mod engine;
 pub mod flight;
