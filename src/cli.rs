@@ -312,6 +312,9 @@ pub struct LeversArgs {
     /// averaged over this many phases of the first contact (a few seconds; no taps).
     #[arg(long, value_name = "PHASES")]
     pub collisions: Option<usize>,
+    /// With `--collisions`: the contact law sees predicted velocities (`[model] predicted_velocity`).
+    #[arg(long, requires = "collisions")]
+    pub predicted_velocity: bool,
     /// Tasks at a time (each single-threaded, timed in CPU seconds).
     #[arg(long, default_value_t = 2)]
     pub jobs: usize,
@@ -893,7 +896,10 @@ fn run_collisions(a: &LeversArgs, phases: usize) -> anyhow::Result<()> {
         anyhow::bail!("--collisions: the number of phases must be at least 1");
     }
     let t0 = Instant::now();
-    let base = crate::sim::Params::default();
+    let base = crate::sim::Params {
+        predicted_velocity: a.predicted_velocity,
+        ..Default::default()
+    };
     let text = format!(
         "{}\n(tapas {} levers --collisions {phases}, {:.2} s)\n",
         crate::sim::collision::collision_table(&base, &COLLISION_DTS, phases)?,

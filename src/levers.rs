@@ -249,7 +249,8 @@ pub fn default_settles() -> Vec<SettleVariant> {
     ]
 }
 
-/// The default chain variants: dt 2e-4 and 5e-5, skin 0.4, the planar model.
+/// The default chain variants: dt 2e-4 and 5e-5, predicted velocities at 2e-4 and 1e-4, skin 0.1 and 0.4,
+/// the planar model.
 pub fn default_chains() -> Vec<ChainVariant> {
     let p = Params::default();
     let c = StaticCriterion::default();
@@ -270,6 +271,21 @@ pub fn default_chains() -> Vec<ChainVariant> {
             "dt 5e-5",
             Params {
                 dt: 5e-5,
+                ..p.clone()
+            },
+        ),
+        mk(
+            "predicted velocity, dt 2e-4",
+            Params {
+                dt: 2e-4,
+                predicted_velocity: true,
+                ..p.clone()
+            },
+        ),
+        mk(
+            "predicted velocity, dt 1e-4",
+            Params {
+                predicted_velocity: true,
                 ..p.clone()
             },
         ),

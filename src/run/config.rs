@@ -306,7 +306,9 @@ pub fn commented_default() -> String {
          # n_grains: N; seed: initial placement; threads: force-loop threads (results do not depend on it).\n\
          # [model]: cell and contact law (paper Sec. II; model = \"quasi2d\" or \"planar\").\n\
          #        Opt-in: ballistic = true jumps contact-free flight of the whole cell in exact parabolic\n\
-         #        updates; ballistic_grains = true does so per grain without listed neighbours.\n\
+         #        updates; ballistic_grains = true does so per grain without listed neighbours;\n\
+         #        predicted_velocity = true evaluates the contact law with v + (dt/2) a instead of the\n\
+         #        half-step velocities (second-order dashpots; not the paper's scheme).\n\
          # [tap]: descending Γ ramp, taps per Γ, tap frequency [Hz], physical diameter d_phys [m] (sets ω),\n\
          #        step cap of a settle (a tap hitting it is flagged in taps.parquet).\n\
          # [static]: static criterion: mean translational KE per grain < ke_threshold at `confirmations`\n\

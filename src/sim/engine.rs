@@ -23,6 +23,11 @@
 //! of whose listed neighbours is awake is not visited at all, and a frozen grain wakes as soon as the force
 //! or torque on it exceeds a threshold (a neighbour moving against it, a grain landing on it).
 //!
+//! Predicted velocities (opt-in, `Params::predicted_velocity`): the drift ends with a second half-kick by
+//! the last loads, so the forces see v_{n+1/2} + (δt/2) a_n, and the closing kick adds
+//! (δt/2)(a_{n+1} − a_n); the state between steps (x, v, loads) is the same as velocity Verlet's, so
+//! snapshots, a change of step and free flight carry over.
+//!
 //! The step may change between two steps while the cell is at rest (`Engine::set_dt`; opt-in, a coarser
 //! step for the quasi-static end of a settle, `StaticCriterion::settle_dt`).
 
@@ -237,6 +242,9 @@ struct StepConsts {
     sleep: Option<SleepRule>,
     /// Some grain is in free flight (skipped by the grain pass).
     any_free: bool,
+    /// `Params::predicted_velocity`: the velocities are the predicted ones, and the closing kick adds
+    /// (δt/2)(a_{n+1} − a_n).
+    predict: bool,
     /// Pairs of two sleeping grains keep their forces, and sleeping grains without an awake neighbour
     /// their loads (false when every force must be evaluated: after a list build, or after grains fell
     /// asleep, whose last forces still hold the damping of their last motion).
@@ -710,6 +718,7 @@ impl Engine {
         let half_skin = 0.5 * self.params.skin;
         let gravity = Vector3::new(0.0, 0.0, -MASS * g);
         let kick = if mid_step { 0.5 * dt } else { 0.0 };
+        let predict = mid_step && self.params.predicted_velocity;
         let mut n_free = 0;
         for (i, ((f, k), l)) in self
             .free
@@ -722,8 +731,13 @@ impl Engine {
             if listed || self.sleepers[i].asleep || self.walls[i].overlap.iter().any(|&o| o > 0.0) {
                 continue;
             }
-            // The velocity at the step: the closing half-kick is gravity's alone.
-            let v = k.v + gravity * (kick / MASS);
+            // The velocity at the step: the closing half-kick is gravity's alone (with predicted
+            // velocities, gravity's less the last load's, which the drift already added).
+            let v = if predict {
+                k.v + (gravity - l.f) * (0.5 * dt / MASS)
+            } else {
+                k.v + gravity * (kick / MASS)
+            };
             // |Δx| ≤ |v| t + g t²/2 reaches skin/2 at this t.
             let speed = v.norm();
             let mut t = if g > 0.0 {
@@ -781,6 +795,7 @@ impl Engine {
             sleep: self.sleep.filter(|_| self.drive.finished(self.step)),
             skip_sleeping: !self.all_pairs,
             any_free: self.n_free > 0,
+            predict: self.params.predicted_velocity,
         }
     }
 
@@ -857,6 +872,7 @@ impl Engine {
             gravity: self.params.gravity,
             any_free: self.n_free > 0,
             any_asleep: self.n_asleep > 0,
+            predict: self.params.predicted_velocity,
         };
         let kernel = if d.any_free || d.any_asleep {
             drift_kernel::<true>
@@ -938,7 +954,9 @@ impl Engine {
         }
         let rebuilt = self.nlist.needs_rebuild(max_disp_sq);
         if rebuilt {
-            self.release_free(true);
+            // With predicted velocities a free grain's velocity is already the step's (its load is
+            // gravity), so none is taken back at its release.
+            self.release_free(!self.params.predicted_velocity);
             self.build_list();
             self.free_grains(true);
         }
@@ -1492,8 +1510,11 @@ fn grain_kernel_body<const OPT: bool>(
         }
         let (f, t) = (acc.0, acc.1);
         max_overlap = acc.2;
+        let (f_old, t_old) = (load.f, load.t);
         load.f = f;
         load.t = t;
+        // A grain asleep at the drift got no predicted half-kick.
+        let mut predicted = c.predict;
         if let Some(rule) = c.sleep.as_ref().filter(|_| OPT && sleepers[k].asleep) {
             let s = &mut sleepers[k];
             let fw2 = rule.wake_force * rule.wake_force;
@@ -1504,8 +1525,17 @@ fn grain_kernel_body<const OPT: bool>(
             s.asleep = false;
             s.quiet = 0;
             woke = true;
+            predicted = false;
         }
-        if kick {
+        if kick && predicted {
+            g.v += (f - f_old) * (half / MASS);
+            g.w += (t - t_old) * (half / INERTIA);
+            if c.planar {
+                g.v.y = 0.0;
+                g.w.x = 0.0;
+                g.w.z = 0.0;
+            }
+        } else if kick {
             g.v += f * (half / MASS);
             g.w += t * (half / INERTIA);
             if c.planar {
@@ -1574,6 +1604,8 @@ struct DriftConsts {
     gravity: f64,
     any_free: bool,
     any_asleep: bool,
+    /// `Params::predicted_velocity`: the drift ends at v_{n+1/2} + (δt/2) a_n.
+    predict: bool,
 }
 
 with_avx2! {
@@ -1628,6 +1660,16 @@ fn drift_kernel_body<const OPT: bool>(
             g.w.z = 0.0;
         }
         g.x += g.v * dt;
+        if d.predict {
+            // The forces see v_{n+1/2} + (δt/2) a_n, an O(δt²) estimate of v_{n+1}.
+            g.v += l.f * (half / MASS);
+            g.w += l.t * (half / INERTIA);
+            if planar {
+                g.v.y = 0.0;
+                g.w.x = 0.0;
+                g.w.z = 0.0;
+            }
+        }
         let d2 = (g.x - r).norm_squared();
         // NaN fails every comparison: `d2 <= f64::MAX` is false for NaN and infinity.
         finite &= d2 <= f64::MAX && g.w.norm_squared() <= f64::MAX;

@@ -65,6 +65,13 @@ pub struct Params {
     /// reach a wall (module `flight`). The same trajectory up to rounding; cheaper flight after strong taps.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub ballistic_grains: bool,
+    /// Evaluate the contact law with the velocities predicted at the end of the step,
+    /// v_{n+1/2} + (δt/2) a_n, instead of the half-step velocities of velocity Verlet (LAMMPS
+    /// `fix nve/sphere`, the paper's scheme). The dashpots' lag of δt/2 goes, and the normal restitution's
+    /// error becomes second order in δt (`tapas levers --collisions`); the history still grows by v_t δt,
+    /// now with the predicted v_t. Not the paper's scheme: an opt-in measured in `tapas levers`.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub predicted_velocity: bool,
 }
 
 /// Grain diameter (the unit of length).
@@ -94,6 +101,7 @@ impl Default for Params {
             max_overlap: 0.1,
             ballistic: false,
             ballistic_grains: false,
+            predicted_velocity: false,
         }
     }
 }
