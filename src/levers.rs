@@ -275,7 +275,7 @@ pub fn default_chains() -> Vec<ChainVariant> {
             },
         ),
         mk(
-            "predicted velocity, dt 2e-4",
+            "predicted velocity at dt 2e-4",
             Params {
                 dt: 2e-4,
                 predicted_velocity: true,
@@ -283,7 +283,7 @@ pub fn default_chains() -> Vec<ChainVariant> {
             },
         ),
         mk(
-            "predicted velocity, dt 1e-4",
+            "predicted velocity at dt 1e-4",
             Params {
                 predicted_velocity: true,
                 ..p.clone()
