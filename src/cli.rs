@@ -901,9 +901,14 @@ fn run_collisions(a: &LeversArgs, phases: usize) -> anyhow::Result<()> {
         ..Default::default()
     };
     let text = format!(
-        "{}\n(tapas {} levers --collisions {phases}, {:.2} s)\n",
+        "{}\n(tapas {} levers --collisions {phases}{}, {:.2} s)\n",
         crate::sim::collision::collision_table(&base, &COLLISION_DTS, phases)?,
         env!("CARGO_PKG_VERSION"),
+        if a.predicted_velocity {
+            " --predicted-velocity"
+        } else {
+            ""
+        },
         t0.elapsed().as_secs_f64()
     );
     print_and_save(&text, a.out.as_deref())
