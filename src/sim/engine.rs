@@ -837,8 +837,8 @@ impl Engine {
         let sl = &mut self.sleepers;
         let free = &self.free;
         let max_or = |a: (f64, bool), b: (f64, bool)| (a.0.max(b.0), a.1 || b.1);
-        // The plain build of the kernel carries none of the sleeping and free-flight tests.
-        let kernel = if c.sleep.is_some() || c.any_free {
+        // The plain build of the kernel carries none of the sleeping, free-flight and prediction code.
+        let kernel = if c.sleep.is_some() || c.any_free || c.predict {
             grain_kernel::<true>
         } else {
             grain_kernel::<false>
@@ -874,7 +874,7 @@ impl Engine {
             any_asleep: self.n_asleep > 0,
             predict: self.params.predicted_velocity,
         };
-        let kernel = if d.any_free || d.any_asleep {
+        let kernel = if d.any_free || d.any_asleep || d.predict {
             drift_kernel::<true>
         } else {
             drift_kernel::<false>
@@ -1514,7 +1514,7 @@ fn grain_kernel_body<const OPT: bool>(
         load.f = f;
         load.t = t;
         // A grain asleep at the drift got no predicted half-kick.
-        let mut predicted = c.predict;
+        let mut predicted = OPT && c.predict;
         if let Some(rule) = c.sleep.as_ref().filter(|_| OPT && sleepers[k].asleep) {
             let s = &mut sleepers[k];
             let fw2 = rule.wake_force * rule.wake_force;
@@ -1660,7 +1660,7 @@ fn drift_kernel_body<const OPT: bool>(
             g.w.z = 0.0;
         }
         g.x += g.v * dt;
-        if d.predict {
+        if OPT && d.predict {
             // The forces see v_{n+1/2} + (δt/2) a_n, an O(δt²) estimate of v_{n+1}.
             g.v += l.f * (half / MASS);
             g.w += l.t * (half / INERTIA);
