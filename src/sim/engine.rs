@@ -1528,21 +1528,9 @@ fn grain_kernel_body<const OPT: bool>(
             predicted = false;
         }
         if kick && predicted {
-            g.v += (f - f_old) * (half / MASS);
-            g.w += (t - t_old) * (half / INERTIA);
-            if c.planar {
-                g.v.y = 0.0;
-                g.w.x = 0.0;
-                g.w.z = 0.0;
-            }
+            half_kick(g, f - f_old, t - t_old, half, c.planar);
         } else if kick {
-            g.v += f * (half / MASS);
-            g.w += t * (half / INERTIA);
-            if c.planar {
-                g.v.y = 0.0;
-                g.w.x = 0.0;
-                g.w.z = 0.0;
-            }
+            half_kick(g, f, t, half, c.planar);
         }
         if let Some(rule) = c.sleep.as_ref().filter(|_| OPT) {
             let vs2 = rule.speed * rule.speed;
@@ -1552,6 +1540,18 @@ fn grain_kernel_body<const OPT: bool>(
         }
     }
     (max_overlap, woke)
+}
+
+/// v += f (δt/2)/m, ω += τ (δt/2)/I (`half` = δt/2), then the planar model's constraints.
+#[inline(always)]
+fn half_kick(g: &mut Kinematics, f: Vector3<f64>, t: Vector3<f64>, half: f64, planar: bool) {
+    g.v += f * (half / MASS);
+    g.w += t * (half / INERTIA);
+    if planar {
+        g.v.y = 0.0;
+        g.w.x = 0.0;
+        g.w.z = 0.0;
+    }
 }
 
 /// The contact of grain `g` with wall `w`: adds its force and torque to `acc` = (force, torque, max overlap)
@@ -1652,23 +1652,11 @@ fn drift_kernel_body<const OPT: bool>(
             (g.x, g.v) = f.at(d.step, dt, d.gravity);
             f.until = 0;
         }
-        g.v += l.f * (half / MASS);
-        g.w += l.t * (half / INERTIA);
-        if planar {
-            g.v.y = 0.0;
-            g.w.x = 0.0;
-            g.w.z = 0.0;
-        }
+        half_kick(g, l.f, l.t, half, planar);
         g.x += g.v * dt;
         if OPT && d.predict {
             // The forces see v_{n+1/2} + (δt/2) a_n, an O(δt²) estimate of v_{n+1}.
-            g.v += l.f * (half / MASS);
-            g.w += l.t * (half / INERTIA);
-            if planar {
-                g.v.y = 0.0;
-                g.w.x = 0.0;
-                g.w.z = 0.0;
-            }
+            half_kick(g, l.f, l.t, half, planar);
         }
         let d2 = (g.x - r).norm_squared();
         // NaN fails every comparison: `d2 <= f64::MAX` is false for NaN and infinity.
