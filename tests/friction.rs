@@ -2,21 +2,12 @@
 
 mod common;
 
-use common::{params, v3};
-use tapas::sim::{Engine, Model};
-
-/// A grain resting on the base at its static overlap m g / k_n, settled for a few hundred steps.
-fn resting_grain() -> Engine {
-    let p = params(Model::Quasi2d, 27.3);
-    let z = 0.5 - 1.0 / p.kn;
-    let mut e = Engine::new(p, &[v3(5.0, 0.55, z)], 1).unwrap();
-    e.run(2000).unwrap();
-    e
-}
+use common::{params, resting_grain, v3};
+use tapas::sim::Model;
 
 #[test]
 fn sliding_sphere_ends_rolling_at_five_sevenths() {
-    let mut e = resting_grain();
+    let mut e = resting_grain(params(Model::Quasi2d, 27.3));
     let v0 = 1.0;
     e.set_velocity(0, v3(v0, 0.0, 0.0));
     // Sliding lasts 2 v0 / (7 μ g) = 0.57; run well past it.
@@ -39,7 +30,7 @@ fn sliding_sphere_ends_rolling_at_five_sevenths() {
 /// Pushes the resting grain at its centre with force `f` along x; returns (a, α) fitted between
 /// t = 0.5 and t = 1.5 after the push starts (the tangential spring's transient has died by then).
 fn push(f: f64) -> (f64, f64) {
-    let mut e = resting_grain();
+    let mut e = resting_grain(params(Model::Quasi2d, 27.3));
     e.set_external_force(0, v3(f, 0.0, 0.0));
     e.run(5000).unwrap();
     let k0 = e.kinematics()[0];

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{omega, params, poured, settled, state_bits, v3};
+use common::{omega, params, poured, resting_grain, settled, state_bits, v3};
 use tapas::sim::collision::collisions;
 use tapas::sim::engine::SleepRule;
 use tapas::sim::pack::{StaticCriterion, settle};
@@ -48,9 +48,8 @@ fn predicted_velocities_make_the_restitution_second_order() {
 #[test]
 fn a_resting_grain_keeps_its_static_overlap() {
     // At rest the prediction adds nothing: the overlap stays m g / k_n and the grain does not creep.
-    let p = predicted(27.3);
-    let z = 0.5 - 1.0 / p.kn;
-    let mut e = Engine::new(p, &[v3(5.0, 0.55, z)], 1).unwrap();
+    let mut e = resting_grain(predicted(27.3));
+    let z = 0.5 - 1.0 / e.params().kn;
     e.run(20_000).unwrap();
     let k = e.kinematics()[0];
     assert!((k.x.z - z).abs() < 1e-12, "z moved by {:e}", k.x.z - z);
@@ -65,10 +64,7 @@ fn a_resting_grain_keeps_its_static_overlap() {
 #[test]
 fn a_sliding_sphere_still_ends_rolling_at_five_sevenths() {
     // Rigid-body result: v_final = (5/7) v0 and ω r = v, whatever the scheme's dashpot timing.
-    let p = predicted(27.3);
-    let z = 0.5 - 1.0 / p.kn;
-    let mut e = Engine::new(p, &[v3(5.0, 0.55, z)], 1).unwrap();
-    e.run(2000).unwrap();
+    let mut e = resting_grain(predicted(27.3));
     e.set_velocity(0, v3(1.0, 0.0, 0.0));
     e.run(30_000).unwrap();
     let k = e.kinematics()[0];

@@ -28,6 +28,14 @@ pub fn settled(params: Params, n: usize, seed: u64, cap: u64) -> Engine {
     e
 }
 
+/// A grain resting on the base at its static overlap m g / k_n, settled for 2000 steps.
+pub fn resting_grain(params: Params) -> Engine {
+    let z = 0.5 - 1.0 / params.kn;
+    let mut e = Engine::new(params, &[v3(5.0, 0.55, z)], 1).unwrap();
+    e.run(2000).unwrap();
+    e
+}
+
 /// A poured pack after `steps` steps (not settled).
 pub fn poured(params: Params, n: usize, seed: u64, steps: u64, threads: usize) -> Engine {
     let pos = random_column(&params, n, seed, DEFAULT_AREA_FRACTION).unwrap();
