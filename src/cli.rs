@@ -263,6 +263,10 @@ pub struct BenchLammpsArgs {
     /// ballistic flight, the step 3.5e-4 once the bed has landed).
     #[arg(long)]
     pub no_fast: bool,
+    /// Leave out the line of tapas with that settle and predicted velocities at δt 2e-4
+    /// (`[model] predicted_velocity`).
+    #[arg(long)]
+    pub no_predicted: bool,
     /// Runs at a time (LAMMPS and tapas side by side; each serial and timed in CPU seconds).
     #[arg(long, default_value_t = 2)]
     pub jobs: usize,
@@ -795,29 +799,43 @@ fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
             ballistic_grains: true,
             ..plain.clone()
         };
-        let (lmp, (reference, quick)) = pool.install(|| {
+        let predicted = crate::sim::Params {
+            dt: 2e-4,
+            predicted_velocity: true,
+            ..jumps.clone()
+        };
+        let reference = StaticCriterion::default();
+        let mut variants = vec![(plain, reference, "tapas")];
+        if !a.no_fast {
+            variants.push((
+                jumps,
+                fast,
+                "tapas, paper.toml settle: translational KE < 1e-5, ballistic flight (cell and grains), step 3.5e-4 below KE 1e-2",
+            ));
+            if !a.no_predicted {
+                variants.push((
+                    predicted,
+                    fast,
+                    "tapas, paper.toml settle and predicted velocities at δt 2e-4",
+                ));
+            }
+        }
+        // LAMMPS on one worker, the tapas lines on the others (one after another with 2 jobs).
+        let (lmp, ours) = pool.install(|| {
             rayon::join(
                 || lammps_taps(&a.lmp, &engine, &a.gammas, a.taps, &dir),
                 || {
-                    rayon::join(
-                        || {
-                            let c = StaticCriterion::default();
-                            tapas_taps(&engine, &plain, &a.gammas, a.taps, &c, "tapas")
-                        },
-                        || {
-                            (!a.no_fast).then(|| {
-                                let label =
-                                    "tapas, paper.toml settle: translational KE < 1e-5, ballistic flight (cell and grains), step 3.5e-4 below KE 1e-2";
-                                tapas_taps(&engine, &jumps, &a.gammas, a.taps, &fast, label)
-                            })
-                        },
-                    )
+                    use rayon::prelude::*;
+                    variants
+                        .par_iter()
+                        .map(|(params, c, label)| tapas_taps(&engine, params, &a.gammas, a.taps, c, label))
+                        .collect::<Vec<_>>()
                 },
             )
         });
-        let mut codes = vec![lmp?, reference?];
-        if let Some(q) = quick {
-            codes.push(q?);
+        let mut codes = vec![lmp?];
+        for r in ours {
+            codes.push(r?);
         }
         rows.push((sys, codes));
         eprint!("{}", table(&rows));

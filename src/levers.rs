@@ -289,6 +289,19 @@ pub fn default_chains() -> Vec<ChainVariant> {
                 ..p.clone()
             },
         ),
+        // The whole `pipelines/paper.toml` settle on top of the step that halves the cycle, flight and
+        // landing: a chain, since the step changes the trajectory from the first tap.
+        ChainVariant {
+            name: "paper.toml settle, predicted velocity at dt 2e-4".into(),
+            params: Params {
+                dt: 2e-4,
+                predicted_velocity: true,
+                ballistic: true,
+                ballistic_grains: true,
+                ..p.clone()
+            },
+            criterion: StaticCriterion::paper(),
+        },
         mk(
             "skin 0.1",
             Params {
