@@ -292,7 +292,7 @@ pub fn default_chains() -> Vec<ChainVariant> {
         // The whole `pipelines/paper.toml` settle on top of the step that halves the cycle, flight and
         // landing: a chain, since the step changes the trajectory from the first tap.
         ChainVariant {
-            name: "paper.toml settle, predicted velocity at dt 2e-4".into(),
+            name: "paper.toml settle with predicted velocity at dt 2e-4".into(),
             params: Params {
                 dt: 2e-4,
                 predicted_velocity: true,
