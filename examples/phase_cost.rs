@@ -1,7 +1,8 @@
 //! Where a tap's CPU time goes with a given settle: cycle, flight (walls carrying < 90 % of the weight),
-//! and the landed bed by decades of its translational KE per grain (diagnostic).
+//! and the landed bed by decades of its translational KE per grain (diagnostic; CPU seconds of the thread).
 //!
-//! `cargo run --release --example phase_cost -- WIDTH N GAMMA TAPS [paper]`
+//! `cargo run --release --example phase_cost -- WIDTH N GAMMA TAPS [paper|predicted]` (`predicted`: the
+//! `paper` settle with predicted velocities at δt 2e-4)
 use std::time::Instant;
 
 use tapas::run::config::TapConfig;
@@ -17,7 +18,8 @@ fn main() {
         args[2].parse().unwrap(),
         args[3].parse().unwrap(),
     );
-    let paper = args.get(4).is_some_and(|a| a == "paper");
+    let predicted = args.get(4).is_some_and(|a| a == "predicted");
+    let paper = predicted || args.get(4).is_some_and(|a| a == "paper");
     let mut params = Params {
         width,
         ..Params::default()
@@ -27,6 +29,10 @@ fn main() {
     if paper {
         params.ballistic = true;
         params.ballistic_grains = true;
+        if predicted {
+            params.dt = 2e-4;
+            params.predicted_velocity = true;
+        }
         c = StaticCriterion::paper();
         e = tapas::sim::Engine::from_snapshot(params.clone(), &e.snapshot(), 1).unwrap();
     }
@@ -42,38 +48,51 @@ fn main() {
         "landed, KE < 1e-3",
     ];
     let t_all = Instant::now();
+    // Thread CPU seconds, read only where a phase ends (a read costs microseconds, 10 ms resolution).
+    let cpu = || tapas::cputime::thread_seconds().expect("CPU seconds need Linux /proc");
     for _ in 0..taps {
-        let t0 = Instant::now();
-        let (s0, b0) = (e.step_index(), e.rebuilds());
+        let (t0, s0, b0) = (cpu(), e.step_index(), e.rebuilds());
         run_cycle(&mut e, tap.amplitude(gamma), tap.omega()).unwrap();
-        acc[0].0 += e.step_index() - s0;
-        acc[0].1 += t0.elapsed().as_secs_f64();
-        acc[0].2 += e.rebuilds() - b0;
-        let mut last = (Instant::now(), e.step_index(), e.rebuilds());
+        let mut start = (cpu(), e.step_index(), e.rebuilds());
+        acc[0].0 += start.1 - s0;
+        acc[0].1 += start.0 - t0;
+        acc[0].2 += start.2 - b0;
         let mut phase = 1;
+        let mut close = |acc: &mut [(u64, f64, u64); 6], phase: usize, e: &tapas::sim::Engine| {
+            let now = (cpu(), e.step_index(), e.rebuilds());
+            acc[phase].0 += now.1 - start.1;
+            acc[phase].1 += now.0 - start.0;
+            acc[phase].2 += now.2 - start.2;
+            start = now;
+        };
         settle(&mut e, &c, 3_000_000, |e| {
-            let now = (Instant::now(), e.step_index(), e.rebuilds());
-            acc[phase].0 += now.1 - last.1;
-            acc[phase].1 += (now.0 - last.0).as_secs_f64();
-            acc[phase].2 += now.2 - last.2;
-            last = now;
-            if phase == 1 && c.support(e) >= c.min_support {
-                phase = 2;
+            let mut next = phase;
+            if next == 1 && c.support(e) >= c.min_support {
+                next = 2;
             }
             let ke = e.kinetic_energy().translational;
             for (k, lim) in [(3, 1e-1), (4, 1e-2), (5, 1e-3)] {
-                if phase >= 2 && phase < k && ke < lim {
-                    phase = k;
+                if next >= 2 && next < k && ke < lim {
+                    next = k;
                 }
+            }
+            if next != phase {
+                close(&mut acc, phase, e);
+                phase = next;
             }
         })
         .unwrap();
+        close(&mut acc, phase, &e);
         e.stop_drive();
     }
     let total: f64 = acc.iter().map(|a| a.1).sum();
     println!(
         "N = {n}, L = {width}, Γ = {gamma}, {taps} taps, settle {}",
-        if paper { "paper" } else { "reference" }
+        match (paper, predicted) {
+            (_, true) => "paper, predicted velocities at δt 2e-4",
+            (true, false) => "paper",
+            _ => "reference",
+        }
     );
     println!("| phase | steps per tap | s per tap | µs per step | share | steps per list build |");
     println!("|---|---|---|---|---|---|");
@@ -88,7 +107,7 @@ fn main() {
         );
     }
     println!(
-        "total {:.2} s per tap ({:.1} s wall)",
+        "total {:.2} CPU s per tap ({:.1} s wall)",
         total / taps as f64,
         t_all.elapsed().as_secs_f64()
     );
