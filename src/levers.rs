@@ -289,8 +289,19 @@ pub fn default_chains() -> Vec<ChainVariant> {
                 ..p.clone()
             },
         ),
-        // The whole `pipelines/paper.toml` settle on top of the step that halves the cycle, flight and
-        // landing: a chain, since the step changes the trajectory from the first tap.
+        // The whole `pipelines/paper.toml` settle as a chain (its parts were measured paired, tap by tap,
+        // which cannot see an effect that carries over from one tap to the next).
+        ChainVariant {
+            name: "paper.toml settle".into(),
+            params: Params {
+                ballistic: true,
+                ballistic_grains: true,
+                ..p.clone()
+            },
+            criterion: StaticCriterion::paper(),
+        },
+        // The same on top of the step that halves the cycle, flight and landing: a chain, since the step
+        // changes the trajectory from the first tap.
         ChainVariant {
             name: "paper.toml settle with predicted velocity at dt 2e-4".into(),
             params: Params {
