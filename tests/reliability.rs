@@ -128,7 +128,8 @@ fn sigkill_at_twenty_moments_loses_nothing_and_never_exposes_a_partial_file() {
     };
     let (mut kills, mut seen, mut completed) = (0, 0, 0);
     // Kills that found stored taps (so landed after the preparation), and the number of distinct amounts
-    // of progress they found; a kill that finds no progress since the last one lengthens the next delay.
+    // of progress they found; a kill that finds no progress since the last one lengthens every later delay
+    // (kept after progress resumes, so a loaded machine does not fall back to delays too short for it).
     let (mut after_prep, mut states, mut last, mut extra) = (0, std::collections::BTreeSet::new(), 0, 0u64);
     // A killed-and-resumed run that completes must equal the uninterrupted one, byte for byte.
     let compare = |out: &Path, kills: u32| {
@@ -181,7 +182,9 @@ fn sigkill_at_twenty_moments_loses_nothing_and_never_exposes_a_partial_file() {
             after_prep += 1;
             states.insert(stored);
         }
-        extra = if stored > last { 0 } else { extra + 300 };
+        if stored <= last {
+            extra += 300;
+        }
         last = stored;
     }
     assert!(
