@@ -259,8 +259,8 @@ pub struct BenchLammpsArgs {
     /// Seed of the prepared pack.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Leave out the line of tapas with the settle of `pipelines/paper.toml` (translational KE < 1e-5,
-    /// ballistic flight, the step 3.5e-4 once the bed has landed).
+    /// Leave out the lines of tapas with the settle of `pipelines/paper.toml` (translational KE < 1e-5,
+    /// ballistic flight, the step 3.5e-4 once the bed has landed), with and without predicted velocities.
     #[arg(long)]
     pub no_fast: bool,
     /// Leave out the line of tapas with that settle and predicted velocities at δt 2e-4
