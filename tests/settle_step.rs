@@ -108,17 +108,46 @@ fn a_coarse_settle_is_bit_identical_for_one_and_two_threads() {
     assert!(one.2 == two.2, "states differ between 1 and 2 threads");
 }
 
+fn paper_campaign() -> tapas::run::campaign::CampaignConfig {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/pipelines/paper.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    tapas::run::campaign::CampaignConfig::from_toml(&text, path).unwrap()
+}
+
 #[test]
 fn the_paper_campaign_settles_as_static_criterion_paper() {
     // `tapas bench-lammps` and `tapas levers` time `StaticCriterion::paper()` as the campaign's settle, so
     // the two must not drift apart.
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/pipelines/paper.toml");
-    let text = std::fs::read_to_string(path).unwrap();
-    let c = tapas::run::campaign::CampaignConfig::from_toml(&text, path).unwrap();
+    let c = paper_campaign();
     assert_eq!(c.run.static_criterion, StaticCriterion::paper());
     assert!(c.run.model.ballistic && c.run.model.ballistic_grains);
     // Its coarse step starts on a landed bed, and the criterion is the translational one at 1e-5.
     let p = StaticCriterion::paper();
     assert_eq!((p.settle_dt, p.settle_dt_below), (3.5e-4, 1e-2));
     assert_eq!((p.include_rotation, p.ke_threshold), (false, 1e-5));
+}
+
+#[test]
+fn the_paper_settle_chain_levers_run_the_paper_campaigns_model_and_criterion() {
+    // The chains that measure the campaign's settle as a whole must be that settle, with and without
+    // predicted velocities at 2e-4 on top (the width is the levers system's).
+    let c = paper_campaign();
+    let chains = tapas::levers::default_chains();
+    let find = |name: &str| chains.iter().find(|v| v.name == name).unwrap().clone();
+    let unit_width = |p: &tapas::sim::Params| tapas::sim::Params {
+        width: 1.0,
+        ..p.clone()
+    };
+    let campaign = unit_width(&c.run.model);
+    let settle = find("paper.toml settle");
+    assert_eq!(unit_width(&settle.params), campaign);
+    assert_eq!(settle.criterion, c.run.static_criterion);
+    let predicted = find("paper.toml settle with predicted velocity at dt 2e-4");
+    let expected = tapas::sim::Params {
+        dt: 2e-4,
+        predicted_velocity: true,
+        ..campaign
+    };
+    assert_eq!(unit_width(&predicted.params), expected);
+    assert_eq!(predicted.criterion, c.run.static_criterion);
 }
