@@ -259,6 +259,15 @@ pub fn default_chains() -> Vec<ChainVariant> {
         params,
         criterion: c,
     };
+    let paper = ChainVariant {
+        name: "paper.toml settle".into(),
+        params: Params {
+            ballistic: true,
+            ballistic_grains: true,
+            ..p.clone()
+        },
+        criterion: StaticCriterion::paper(),
+    };
     vec![
         mk(
             "dt 2e-4",
@@ -290,28 +299,17 @@ pub fn default_chains() -> Vec<ChainVariant> {
             },
         ),
         // The whole `pipelines/paper.toml` settle as a chain (its parts were measured paired, tap by tap,
-        // which cannot see an effect that carries over from one tap to the next).
-        ChainVariant {
-            name: "paper.toml settle".into(),
-            params: Params {
-                ballistic: true,
-                ballistic_grains: true,
-                ..p.clone()
-            },
-            criterion: StaticCriterion::paper(),
-        },
-        // The same on top of the step that halves the cycle, flight and landing: a chain, since the step
-        // changes the trajectory from the first tap.
+        // which cannot see an effect that carries over from one tap to the next); then the same on top of
+        // the step that halves the cycle, flight and landing (a chain: the step changes the trajectory).
+        paper.clone(),
         ChainVariant {
             name: "paper.toml settle with predicted velocity at dt 2e-4".into(),
             params: Params {
                 dt: 2e-4,
                 predicted_velocity: true,
-                ballistic: true,
-                ballistic_grains: true,
-                ..p.clone()
+                ..paper.params
             },
-            criterion: StaticCriterion::paper(),
+            criterion: paper.criterion,
         },
         mk(
             "skin 0.1",
