@@ -7,7 +7,8 @@
 //! an observable is then the mean of per-tap differences, whose standard error is far smaller than the
 //! tap-to-tap fluctuation. Levers that act during the cycle (dt, skin, model) change the trajectory from its
 //! first step on, and are measured as separate chains: stationary means per Γ with standard errors
-//! corrected for the lag-1 correlation of successive taps.
+//! corrected for the lag-1 correlation of successive taps. The reference chain, which costs most of a run,
+//! can be kept on disk and reused once its first tap, run again, reproduces it (`--reference-cache`).
 
 use std::fmt::Write as _;
 
@@ -125,6 +126,9 @@ pub struct LeversParams {
     pub chains: Vec<ChainVariant>,
     /// Step cap of one settle.
     pub max_settle_steps: u64,
+    /// Directory of reference chains kept between runs (see [`cached_reference`]); used only when the
+    /// reference is the one settle variant, as it then is a plain chain.
+    pub reference_cache: Option<std::path::PathBuf>,
 }
 
 impl LeversParams {
@@ -360,6 +364,9 @@ pub struct SeedRun {
     pub paired: Vec<Vec<Vec<Sample>>>,
     /// Chain variants.
     pub chains: Vec<Vec<Vec<Sample>>>,
+    /// Whether the reference chain was read from the cache (its CPU seconds are then those of the run
+    /// that computed it).
+    pub reference_cached: bool,
 }
 
 /// Everything measured, one entry per seed in the order of `LeversParams::seeds`.
@@ -381,8 +388,14 @@ fn max_shift(a: &Engine, b: &Engine) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The paired run: one reference chain; after each cycle every settle variant from the same state.
-fn paired(p: &LeversParams, seed: u64, log: &(impl Fn(&str) + Sync)) -> Result<Vec<Vec<Vec<Sample>>>> {
+/// The paired run: one reference chain; after each cycle every settle variant from the same state. Also
+/// returns the fingerprint of the chain's state after its first tap; with `first_tap_only` it stops there.
+fn paired(
+    p: &LeversParams,
+    seed: u64,
+    first_tap_only: bool,
+    log: &(impl Fn(&str) + Sync),
+) -> Result<(Vec<Vec<Vec<Sample>>>, u64)> {
     let params = Params {
         width: p.width,
         ..Params::default()
@@ -391,6 +404,7 @@ fn paired(p: &LeversParams, seed: u64, log: &(impl Fn(&str) + Sync)) -> Result<V
     let reference = p.settles[0].criterion;
     let mut engine = prepared(p, &params, &reference, seed)?;
     let mut out = Vec::new();
+    let mut first = None;
     for &gamma in &p.gammas {
         let mut taps = Vec::new();
         for t in 0..p.warmup + p.taps_per_gamma {
@@ -432,6 +446,12 @@ fn paired(p: &LeversParams, seed: u64, log: &(impl Fn(&str) + Sync)) -> Result<V
             engine = settled.into_iter().next().map(|s| s.0).ok_or_else(|| {
                 Error::Geometry("no settle variants: the first one is the reference".into())
             })?;
+            if first.is_none() {
+                first = Some(fingerprint(&engine));
+                if first_tap_only {
+                    return Ok((out, first.unwrap_or_default()));
+                }
+            }
             log(&format!(
                 "seed {seed} paired: Γ = {gamma}, tap {}/{}",
                 t + 1,
@@ -440,7 +460,170 @@ fn paired(p: &LeversParams, seed: u64, log: &(impl Fn(&str) + Sync)) -> Result<V
         }
         out.push(taps);
     }
-    Ok(out)
+    Ok((out, first.unwrap_or_default()))
+}
+
+/// FNV-1a over the bits of every grain's position, velocity and angular velocity: equal fingerprints
+/// mean, but for a 2^-64 chance, the same state to the last bit.
+fn fingerprint(engine: &Engine) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for k in engine.kinematics() {
+        for x in k.x.iter().chain(k.v.iter()).chain(k.w.iter()) {
+            for b in x.to_bits().to_le_bytes() {
+                h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+    }
+    h
+}
+
+/// A reference chain as kept on disk: every sample's floats as their bits, so a reuse is exact.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct CachedChain {
+    /// Everything the chain depends on, as `reference_key` writes it.
+    key: String,
+    /// `fingerprint` of the state after the first tap.
+    first_tap: u64,
+    /// `[Γ][tap]`.
+    samples: Vec<Vec<CachedSample>>,
+}
+
+/// One reference `Sample`, floats as bits.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct CachedSample {
+    phi: u64,
+    trace: u64,
+    zcm: u64,
+    cpu: u64,
+    n_a: usize,
+    settle_steps: u64,
+    reached: bool,
+}
+
+impl CachedSample {
+    fn of(x: &Sample) -> Self {
+        CachedSample {
+            phi: x.obs.phi.to_bits(),
+            trace: x.obs.trace.to_bits(),
+            zcm: x.obs.zcm.to_bits(),
+            cpu: x.cpu.to_bits(),
+            n_a: x.obs.n_a,
+            settle_steps: x.settle_steps,
+            reached: x.reached,
+        }
+    }
+
+    fn sample(&self) -> Sample {
+        Sample {
+            obs: Obs {
+                phi: f64::from_bits(self.phi),
+                trace: f64::from_bits(self.trace),
+                zcm: f64::from_bits(self.zcm),
+                n_a: self.n_a,
+            },
+            settle_steps: self.settle_steps,
+            cpu: f64::from_bits(self.cpu),
+            reached: self.reached,
+            max_shift: 0.0,
+        }
+    }
+}
+
+/// What a reference chain depends on besides the engine's arithmetic (which the first tap's fingerprint
+/// checks): the system, ramp, layer, criterion, model parameters and seed.
+fn reference_key(p: &LeversParams, seed: u64) -> String {
+    let params = Params {
+        width: p.width,
+        ..Params::default()
+    };
+    let l = &p.layer;
+    serde_json::json!({
+        "width": p.width, "height": p.height, "gammas": p.gammas, "taps": p.taps_per_gamma,
+        "warmup": p.warmup, "seed": seed, "max_settle_steps": p.max_settle_steps,
+        "layer": [l.depth, l.thickness, l.wall_margin], "criterion": p.settles[0].criterion,
+        "params": params, "tap": format!("{:?}", TapConfig::default()),
+    })
+    .to_string()
+}
+
+/// The reference chain of `seed` from `dir` if a file there has the same key and the first tap, run
+/// again, reproduces its fingerprint (an engine whose arithmetic changed fails this); otherwise computed
+/// and written there. A cache file that cannot be read is recomputed and replaced, with a log line.
+fn cached_reference(
+    p: &LeversParams,
+    seed: u64,
+    dir: &std::path::Path,
+    log: &(impl Fn(&str) + Sync),
+) -> Result<(Vec<Vec<Vec<Sample>>>, bool)> {
+    let gammas: Vec<String> = p.gammas.iter().map(f64::to_string).collect();
+    let name = format!(
+        "reference_L{}_h{}_G{}_K{}+{}_seed{seed}.json",
+        p.width,
+        p.height,
+        gammas.join(","),
+        p.taps_per_gamma,
+        p.warmup
+    );
+    let path = dir.join(name);
+    let key = reference_key(p, seed);
+    let kept = match std::fs::read(&path) {
+        Ok(bytes) => match serde_json::from_slice::<CachedChain>(&bytes) {
+            Ok(c)
+                if c.key == key
+                    && c.samples.len() == p.gammas.len()
+                    && c.samples.iter().all(|g| g.len() == p.taps_per_gamma as usize) =>
+            {
+                Some(c)
+            }
+            Ok(_) => {
+                log(&format!(
+                    "{}: kept for other settings; recomputed",
+                    path.display()
+                ));
+                None
+            }
+            Err(e) => {
+                log(&format!("{}: unreadable ({e}); recomputed", path.display()));
+                None
+            }
+        },
+        Err(_) => None,
+    };
+    if let Some(c) = kept {
+        let (_, first) = paired(p, seed, true, log)?;
+        if first == c.first_tap {
+            log(&format!(
+                "seed {seed}: reference chain from {} (first tap verified)",
+                path.display()
+            ));
+            let samples = c
+                .samples
+                .iter()
+                .map(|g| g.iter().map(|x| vec![x.sample()]).collect())
+                .collect();
+            return Ok((samples, true));
+        }
+        log(&format!(
+            "{}: the first tap no longer reproduces it (the engine changed); recomputed",
+            path.display()
+        ));
+    }
+    let (samples, first_tap) = paired(p, seed, false, log)?;
+    let c = CachedChain {
+        key,
+        first_tap,
+        samples: samples
+            .iter()
+            .map(|g| g.iter().map(|t| CachedSample::of(&t[0])).collect())
+            .collect(),
+    };
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let text = serde_json::to_vec(&c).map_err(|e| Error::Format {
+        path: path.clone(),
+        what: e.to_string(),
+    })?;
+    crate::run::atomic_write(&path, &text)?;
+    Ok((samples, false))
 }
 
 /// One chain variant: its own prepared pack and ramp, observables after every averaged tap.
@@ -509,7 +692,10 @@ pub fn measure(p: &LeversParams, jobs: usize, log: impl Fn(&str) + Sync) -> Resu
         })?;
     let one = |seed: u64| -> Result<SeedRun> {
         let (pa, ch) = rayon::join(
-            || paired(p, seed, &log),
+            || match &p.reference_cache {
+                Some(dir) if p.settles.len() == 1 => cached_reference(p, seed, dir, &log),
+                _ => paired(p, seed, false, &log).map(|(s, _)| (s, false)),
+            },
             || {
                 p.chains
                     .par_iter()
@@ -517,10 +703,12 @@ pub fn measure(p: &LeversParams, jobs: usize, log: impl Fn(&str) + Sync) -> Resu
                     .collect::<Result<Vec<_>>>()
             },
         );
+        let (paired, reference_cached) = pa?;
         Ok(SeedRun {
             seed,
-            paired: pa?,
+            paired,
             chains: ch?,
+            reference_cached,
         })
     };
     pool.install(|| {
@@ -605,6 +793,20 @@ pub fn report(p: &LeversParams, m: &Measured) -> String {
             ""
         }
     );
+    let cached: Vec<String> = m
+        .runs
+        .iter()
+        .filter(|r| r.reference_cached)
+        .map(|r| r.seed.to_string())
+        .collect();
+    if !cached.is_empty() {
+        let _ = writeln!(
+            s,
+            "Reference chains of seeds {} read from the cache, their first tap run again and matched bit for \
+             bit; their costs are those of the run that computed them.\n",
+            cached.join(", ")
+        );
+    }
     let _ = writeln!(
         s,
         "### Settle levers (paired: every variant settles from the same post-cycle state)\n\n\

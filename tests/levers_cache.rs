@@ -1,0 +1,117 @@
+//! The reference-chain cache of `tapas levers`: a reuse gives the reference's samples bit for bit, and a
+//! file that an engine change, other settings or damage made stale is recomputed, never trusted.
+
+use std::path::{Path, PathBuf};
+
+use tapas::analysis::layer::LayerParams;
+use tapas::levers::{LeversParams, Measured, SettleVariant, default_settles, measure};
+use tapas::sim::pack::StaticCriterion;
+
+fn params(dir: &Path) -> LeversParams {
+    LeversParams {
+        width: 13.3,
+        height: 8,
+        gammas: vec![16.0],
+        taps_per_gamma: 2,
+        warmup: 0,
+        seeds: vec![3],
+        layer: LayerParams {
+            depth: 3.0,
+            thickness: 2.0,
+            ..Default::default()
+        },
+        // The campaign's settle as the reference: the cheapest that reaches rest.
+        settles: vec![SettleVariant {
+            name: "paper".into(),
+            criterion: StaticCriterion::paper(),
+            ballistic: true,
+            ballistic_grains: true,
+        }],
+        chains: Vec::new(),
+        max_settle_steps: 3_000_000,
+        reference_cache: Some(dir.to_path_buf()),
+    }
+}
+
+/// Every reference sample's observables, steps and CPU seconds as bits.
+fn bits(m: &Measured) -> Vec<[u64; 6]> {
+    m.runs[0].paired[0]
+        .iter()
+        .map(|t| {
+            let s = &t[0];
+            let o = &s.obs;
+            let n_a = o.n_a as u64;
+            [
+                o.phi.to_bits(),
+                o.trace.to_bits(),
+                o.zcm.to_bits(),
+                n_a,
+                s.settle_steps,
+                s.cpu.to_bits(),
+            ]
+        })
+        .collect()
+}
+
+/// The one cache file of `dir`.
+fn cache_file(dir: &Path) -> PathBuf {
+    let files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    files[0].clone()
+}
+
+#[test]
+fn a_cached_reference_chain_is_reused_exactly_and_a_stale_one_is_recomputed() {
+    let dir = std::env::temp_dir().join(format!("tapas-levers-cache-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let p = params(&dir);
+    let log = |_: &str| {};
+
+    let first = measure(&p, 1, log).unwrap();
+    assert!(!first.runs[0].reference_cached);
+    let file = cache_file(&dir);
+    assert!(file.file_name().unwrap().to_str().unwrap().contains("seed3"));
+    let kept = std::fs::read(&file).unwrap();
+
+    // Reused: the same samples to the bit, CPU seconds included (they are the first run's).
+    let again = measure(&p, 1, log).unwrap();
+    assert!(again.runs[0].reference_cached);
+    assert_eq!(bits(&again), bits(&first));
+    assert_eq!(bits(&first).len(), 2);
+
+    // A first tap that no longer matches (as after a change of the engine's arithmetic): recomputed, and
+    // the file rewritten with the true fingerprint.
+    let mut c: serde_json::Value = serde_json::from_slice(&kept).unwrap();
+    let fp = c["first_tap"].as_u64().unwrap();
+    c["first_tap"] = serde_json::json!(fp ^ 1);
+    std::fs::write(&file, serde_json::to_vec(&c).unwrap()).unwrap();
+    let stale = measure(&p, 1, log).unwrap();
+    assert!(!stale.runs[0].reference_cached);
+    let obs = |m: &Measured| bits(m).iter().map(|b| b[..5].to_vec()).collect::<Vec<_>>();
+    assert_eq!(obs(&stale), obs(&first), "the chain is deterministic");
+    let rewritten: serde_json::Value = serde_json::from_slice(&std::fs::read(&file).unwrap()).unwrap();
+    assert_eq!(rewritten["first_tap"].as_u64(), Some(fp));
+
+    // Other settings under the same file name (the step cap is not in the name): recomputed.
+    let other = LeversParams {
+        max_settle_steps: 2_999_999,
+        ..params(&dir)
+    };
+    assert!(!measure(&other, 1, log).unwrap().runs[0].reference_cached);
+
+    // A damaged file: recomputed, not an error.
+    std::fs::write(&file, b"{\"key\": 1").unwrap();
+    let damaged = measure(&p, 1, log).unwrap();
+    assert!(!damaged.runs[0].reference_cached);
+    assert_eq!(obs(&damaged), obs(&first));
+    assert!(measure(&p, 1, log).unwrap().runs[0].reference_cached);
+
+    // With a settle lever beside the reference the paired run is needed: the cache is not used.
+    let mut paired = params(&dir);
+    paired.settles.push(default_settles().remove(1));
+    assert!(!measure(&paired, 1, log).unwrap().runs[0].reference_cached);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
