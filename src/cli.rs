@@ -322,11 +322,11 @@ pub struct LeversArgs {
     /// Tasks at a time (each single-threaded, timed in CPU seconds).
     #[arg(long, default_value_t = 2)]
     pub jobs: usize,
-    /// Keep each seed's reference chain in this directory and reuse it in later runs with the same
-    /// settings, once its first tap, run again, reproduces it bit for bit. Only when the reference is the
-    /// one settle lever (e.g. with `--only` naming chain levers alone).
+    /// Keep each seed's chains in this directory and reuse them in later runs with the same settings,
+    /// each once its first tap, run again, reproduces it bit for bit: every chain lever, and the reference
+    /// when it is the one settle lever (e.g. with `--only` naming chain levers alone).
     #[arg(long, value_name = "DIR")]
-    pub reference_cache: Option<PathBuf>,
+    pub cache: Option<PathBuf>,
     /// Also write the report to this file (atomically).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -895,7 +895,7 @@ fn run_levers(a: &LeversArgs) -> anyhow::Result<()> {
             default_chains().into_iter().filter(|v| keep(&v.name)).collect()
         },
         max_settle_steps: crate::run::config::TapConfig::default().max_settle_steps,
-        reference_cache: a.reference_cache.clone(),
+        cache: a.cache.clone(),
     };
     let t0 = Instant::now();
     let m = measure(&p, a.jobs, |l| {

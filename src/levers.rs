@@ -8,7 +8,8 @@
 //! tap-to-tap fluctuation. Levers that act during the cycle (dt, skin, model) change the trajectory from its
 //! first step on, and are measured as separate chains: stationary means per Γ with standard errors
 //! corrected for the lag-1 correlation of successive taps. The reference chain, which costs most of a run,
-//! can be kept on disk and reused once its first tap, run again, reproduces it (`--reference-cache`).
+//! can be kept on disk, as can every chain lever, and reused once its first tap, run again, reproduces it
+//! (`--cache`).
 
 use std::fmt::Write as _;
 
@@ -126,9 +127,9 @@ pub struct LeversParams {
     pub chains: Vec<ChainVariant>,
     /// Step cap of one settle.
     pub max_settle_steps: u64,
-    /// Directory of reference chains kept between runs (see [`cached_reference`]); used only when the
-    /// reference is the one settle variant, as it then is a plain chain.
-    pub reference_cache: Option<std::path::PathBuf>,
+    /// Directory of chains kept between runs (see [`cached_chain`]): the chain levers, and the reference
+    /// when it is the one settle variant (the paired run is then a plain chain).
+    pub cache: Option<std::path::PathBuf>,
 }
 
 impl LeversParams {
@@ -367,6 +368,8 @@ pub struct SeedRun {
     /// Whether the reference chain was read from the cache (its CPU seconds are then those of the run
     /// that computed it).
     pub reference_cached: bool,
+    /// Whether each chain variant was read from the cache.
+    pub chains_cached: Vec<bool>,
 }
 
 /// Everything measured, one entry per seed in the order of `LeversParams::seeds`.
@@ -529,35 +532,50 @@ impl CachedSample {
     }
 }
 
-/// What a reference chain depends on besides the engine's arithmetic (which the first tap's fingerprint
-/// checks): the system, ramp, layer, criterion, model parameters and seed.
-fn reference_key(p: &LeversParams, seed: u64) -> String {
+/// What a chain depends on besides the engine's arithmetic (which the first tap's fingerprint checks):
+/// the system, ramp, layer, model parameters, criterion and seed.
+fn chain_key(p: &LeversParams, params: &Params, criterion: &StaticCriterion, seed: u64) -> String {
     let params = Params {
         width: p.width,
-        ..Params::default()
+        ..params.clone()
     };
     let l = &p.layer;
     serde_json::json!({
         "width": p.width, "height": p.height, "gammas": p.gammas, "taps": p.taps_per_gamma,
         "warmup": p.warmup, "seed": seed, "max_settle_steps": p.max_settle_steps,
-        "layer": [l.depth, l.thickness, l.wall_margin], "criterion": p.settles[0].criterion,
+        "layer": [l.depth, l.thickness, l.wall_margin], "criterion": criterion,
         "params": params, "tap": format!("{:?}", TapConfig::default()),
     })
     .to_string()
 }
 
-/// The reference chain of `seed` from `dir` if a file there has the same key and the first tap, run
-/// again, reproduces its fingerprint (an engine whose arithmetic changed fails this); otherwise computed
-/// and written there. A cache file that cannot be read is recomputed and replaced, with a log line.
-fn cached_reference(
+/// A chain's samples `[Γ][tap]` from the file `dir/{label}_…_seed{seed}.json` if it has the same `key` and
+/// `run(true)`, the first tap run again, reproduces its fingerprint (an engine whose arithmetic changed
+/// fails this); otherwise `run(false)` computes them and they are written there. A file that cannot be
+/// read, or was kept for other settings, is recomputed and replaced, with a log line. Returns whether the
+/// samples came from the file.
+fn cached_chain(
     p: &LeversParams,
     seed: u64,
     dir: &std::path::Path,
+    label: &str,
+    key: String,
+    run: impl Fn(bool) -> Result<(Vec<Vec<Sample>>, u64)>,
     log: &(impl Fn(&str) + Sync),
-) -> Result<(Vec<Vec<Vec<Sample>>>, bool)> {
+) -> Result<(Vec<Vec<Sample>>, bool)> {
     let gammas: Vec<String> = p.gammas.iter().map(f64::to_string).collect();
+    let label: String = label
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "+-.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
     let name = format!(
-        "reference_L{}_h{}_G{}_K{}+{}_seed{seed}.json",
+        "{label}_L{}_h{}_G{}_K{}+{}_seed{seed}.json",
         p.width,
         p.height,
         gammas.join(","),
@@ -565,7 +583,6 @@ fn cached_reference(
         p.warmup
     );
     let path = dir.join(name);
-    let key = reference_key(p, seed);
     let kept = match std::fs::read(&path) {
         Ok(bytes) => match serde_json::from_slice::<CachedChain>(&bytes) {
             Ok(c)
@@ -590,16 +607,13 @@ fn cached_reference(
         Err(_) => None,
     };
     if let Some(c) = kept {
-        let (_, first) = paired(p, seed, true, log)?;
+        let (_, first) = run(true)?;
         if first == c.first_tap {
-            log(&format!(
-                "seed {seed}: reference chain from {} (first tap verified)",
-                path.display()
-            ));
+            log(&format!("seed {seed}: {} (first tap verified)", path.display()));
             let samples = c
                 .samples
                 .iter()
-                .map(|g| g.iter().map(|x| vec![x.sample()]).collect())
+                .map(|g| g.iter().map(CachedSample::sample).collect())
                 .collect();
             return Ok((samples, true));
         }
@@ -608,13 +622,13 @@ fn cached_reference(
             path.display()
         ));
     }
-    let (samples, first_tap) = paired(p, seed, false, log)?;
+    let (samples, first_tap) = run(false)?;
     let c = CachedChain {
         key,
         first_tap,
         samples: samples
             .iter()
-            .map(|g| g.iter().map(|t| CachedSample::of(&t[0])).collect())
+            .map(|g| g.iter().map(CachedSample::of).collect())
             .collect(),
     };
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
@@ -626,13 +640,43 @@ fn cached_reference(
     Ok((samples, false))
 }
 
+/// The reference chain of `seed` through `cached_chain` (the paired run with the reference as its one
+/// settle variant is that chain).
+fn cached_reference(
+    p: &LeversParams,
+    seed: u64,
+    dir: &std::path::Path,
+    log: &(impl Fn(&str) + Sync),
+) -> Result<(Vec<Vec<Vec<Sample>>>, bool)> {
+    let params = Params::default();
+    let key = chain_key(p, &params, &p.settles[0].criterion, seed);
+    let run = |first_tap_only| {
+        let (s, first) = paired(p, seed, first_tap_only, log)?;
+        Ok((
+            s.into_iter()
+                .map(|g| g.into_iter().map(|t| t[0]).collect())
+                .collect(),
+            first,
+        ))
+    };
+    let (s, cached) = cached_chain(p, seed, dir, "reference", key, run, log)?;
+    Ok((
+        s.into_iter()
+            .map(|g| g.into_iter().map(|x| vec![x]).collect())
+            .collect(),
+        cached,
+    ))
+}
+
 /// One chain variant: its own prepared pack and ramp, observables after every averaged tap.
+/// Also returns the fingerprint of the state after the first tap; with `first_tap_only` it stops there.
 fn chain(
     p: &LeversParams,
     v: &ChainVariant,
     seed: u64,
+    first_tap_only: bool,
     log: &(impl Fn(&str) + Sync),
-) -> Result<Vec<Vec<Sample>>> {
+) -> Result<(Vec<Vec<Sample>>, u64)> {
     let params = Params {
         width: p.width,
         ..v.params.clone()
@@ -641,6 +685,7 @@ fn chain(
     let tap = TapConfig::default();
     let mut engine = prepared(p, &params, &v.criterion, seed)?;
     let mut out = Vec::new();
+    let mut first = None;
     for &gamma in &p.gammas {
         let mut taps = Vec::new();
         for t in 0..p.warmup + p.taps_per_gamma {
@@ -650,6 +695,12 @@ fn chain(
             });
             let (_, o, _) = res?;
             let (steps, reached) = (o.steps, o.reached);
+            if first.is_none() {
+                first = Some(fingerprint(&engine));
+                if first_tap_only {
+                    return Ok((out, first.unwrap_or_default()));
+                }
+            }
             if t >= p.warmup {
                 taps.push(Sample {
                     obs: observe(&engine, &p.layer)?,
@@ -663,7 +714,7 @@ fn chain(
         log(&format!("seed {seed} chain {}: Γ = {gamma} done", v.name));
         out.push(taps);
     }
-    Ok(out)
+    Ok((out, first.unwrap_or_default()))
 }
 
 /// Runs the paired experiment and the chains, `jobs` at a time (each task single-threaded, so its CPU
@@ -692,23 +743,32 @@ pub fn measure(p: &LeversParams, jobs: usize, log: impl Fn(&str) + Sync) -> Resu
         })?;
     let one = |seed: u64| -> Result<SeedRun> {
         let (pa, ch) = rayon::join(
-            || match &p.reference_cache {
+            || match &p.cache {
                 Some(dir) if p.settles.len() == 1 => cached_reference(p, seed, dir, &log),
                 _ => paired(p, seed, false, &log).map(|(s, _)| (s, false)),
             },
             || {
                 p.chains
                     .par_iter()
-                    .map(|v| chain(p, v, seed, &log))
+                    .map(|v| match &p.cache {
+                        Some(dir) => {
+                            let key = chain_key(p, &v.params, &v.criterion, seed);
+                            let run = |first_tap_only| chain(p, v, seed, first_tap_only, &log);
+                            cached_chain(p, seed, dir, &v.name, key, run, &log)
+                        }
+                        None => chain(p, v, seed, false, &log).map(|(s, _)| (s, false)),
+                    })
                     .collect::<Result<Vec<_>>>()
             },
         );
         let (paired, reference_cached) = pa?;
+        let (chains, chains_cached) = ch?.into_iter().unzip();
         Ok(SeedRun {
             seed,
             paired,
-            chains: ch?,
+            chains,
             reference_cached,
+            chains_cached,
         })
     };
     pool.install(|| {
@@ -793,18 +853,30 @@ pub fn report(p: &LeversParams, m: &Measured) -> String {
             ""
         }
     );
-    let cached: Vec<String> = m
-        .runs
-        .iter()
-        .filter(|r| r.reference_cached)
-        .map(|r| r.seed.to_string())
-        .collect();
+    let seeds_of = |cached: &dyn Fn(&SeedRun) -> bool| -> Vec<String> {
+        m.runs
+            .iter()
+            .filter(|r| cached(r))
+            .map(|r| r.seed.to_string())
+            .collect()
+    };
+    let mut cached = Vec::new();
+    let reference = seeds_of(&|r| r.reference_cached);
+    if !reference.is_empty() {
+        cached.push(format!("the reference (seeds {})", reference.join(", ")));
+    }
+    for (c, v) in p.chains.iter().enumerate() {
+        let seeds = seeds_of(&|r| r.chains_cached[c]);
+        if !seeds.is_empty() {
+            cached.push(format!("{} (seeds {})", v.name, seeds.join(", ")));
+        }
+    }
     if !cached.is_empty() {
         let _ = writeln!(
             s,
-            "Reference chains of seeds {} read from the cache, their first tap run again and matched bit for \
-             bit; their costs are those of the run that computed them.\n",
-            cached.join(", ")
+            "Read from the cache, each after its first tap was run again and matched bit for bit (costs are \
+             those of the run that computed them): {}.\n",
+            cached.join("; ")
         );
     }
     let _ = writeln!(

@@ -1,10 +1,12 @@
-//! The reference-chain cache of `tapas levers`: a reuse gives the reference's samples bit for bit, and a
-//! file that an engine change, other settings or damage made stale is recomputed, never trusted.
+//! The chain cache of `tapas levers`: a reuse gives a chain's samples bit for bit, and a file that an
+//! engine change, other settings or damage made stale is recomputed, never trusted.
 
 use std::path::{Path, PathBuf};
 
 use tapas::analysis::layer::LayerParams;
-use tapas::levers::{LeversParams, Measured, SettleVariant, default_settles, measure};
+use tapas::levers::{
+    LeversParams, Measured, Sample, SettleVariant, default_chains, default_settles, measure,
+};
 use tapas::sim::pack::StaticCriterion;
 
 fn params(dir: &Path) -> LeversParams {
@@ -27,44 +29,51 @@ fn params(dir: &Path) -> LeversParams {
             ballistic: true,
             ballistic_grains: true,
         }],
-        chains: Vec::new(),
+        chains: default_chains()
+            .into_iter()
+            .filter(|v| v.name == "paper.toml settle")
+            .collect(),
         max_settle_steps: 3_000_000,
-        reference_cache: Some(dir.to_path_buf()),
+        cache: Some(dir.to_path_buf()),
     }
+}
+
+fn sample_bits(s: &Sample) -> [u64; 6] {
+    let o = &s.obs;
+    let n_a = o.n_a as u64;
+    [
+        o.phi.to_bits(),
+        o.trace.to_bits(),
+        o.zcm.to_bits(),
+        n_a,
+        s.settle_steps,
+        s.cpu.to_bits(),
+    ]
 }
 
 /// Every reference sample's observables, steps and CPU seconds as bits.
 fn bits(m: &Measured) -> Vec<[u64; 6]> {
-    m.runs[0].paired[0]
-        .iter()
-        .map(|t| {
-            let s = &t[0];
-            let o = &s.obs;
-            let n_a = o.n_a as u64;
-            [
-                o.phi.to_bits(),
-                o.trace.to_bits(),
-                o.zcm.to_bits(),
-                n_a,
-                s.settle_steps,
-                s.cpu.to_bits(),
-            ]
-        })
-        .collect()
+    m.runs[0].paired[0].iter().map(|t| sample_bits(&t[0])).collect()
 }
 
-/// The one cache file of `dir`.
-fn cache_file(dir: &Path) -> PathBuf {
+/// The same for the chain lever.
+fn chain_bits(m: &Measured) -> Vec<[u64; 6]> {
+    m.runs[0].chains[0][0].iter().map(sample_bits).collect()
+}
+
+/// The cache file of `dir` whose name starts with `prefix`.
+fn cache_file(dir: &Path, prefix: &str) -> PathBuf {
     let files: Vec<PathBuf> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().path())
+        .filter(|f| f.file_name().unwrap().to_str().unwrap().starts_with(prefix))
         .collect();
     assert_eq!(files.len(), 1, "{files:?}");
     files[0].clone()
 }
 
 #[test]
-fn a_cached_reference_chain_is_reused_exactly_and_a_stale_one_is_recomputed() {
+fn a_cached_chain_is_reused_exactly_and_a_stale_one_is_recomputed() {
     let dir = std::env::temp_dir().join(format!("tapas-levers-cache-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let p = params(&dir);
@@ -72,15 +81,20 @@ fn a_cached_reference_chain_is_reused_exactly_and_a_stale_one_is_recomputed() {
 
     let first = measure(&p, 1, log).unwrap();
     assert!(!first.runs[0].reference_cached);
-    let file = cache_file(&dir);
+    assert_eq!(first.runs[0].chains_cached, [false]);
+    let file = cache_file(&dir, "reference_");
     assert!(file.file_name().unwrap().to_str().unwrap().contains("seed3"));
     let kept = std::fs::read(&file).unwrap();
+    let chain_file = cache_file(&dir, "paper.toml_settle_");
 
     // Reused: the same samples to the bit, CPU seconds included (they are the first run's).
     let again = measure(&p, 1, log).unwrap();
     assert!(again.runs[0].reference_cached);
+    assert_eq!(again.runs[0].chains_cached, [true]);
     assert_eq!(bits(&again), bits(&first));
+    assert_eq!(chain_bits(&again), chain_bits(&first));
     assert_eq!(bits(&first).len(), 2);
+    assert_ne!(chain_bits(&first), bits(&first), "two different chains");
 
     // A first tap that no longer matches (as after a change of the engine's arithmetic): recomputed, and
     // the file rewritten with the true fingerprint.
@@ -90,6 +104,7 @@ fn a_cached_reference_chain_is_reused_exactly_and_a_stale_one_is_recomputed() {
     std::fs::write(&file, serde_json::to_vec(&c).unwrap()).unwrap();
     let stale = measure(&p, 1, log).unwrap();
     assert!(!stale.runs[0].reference_cached);
+    assert_eq!(stale.runs[0].chains_cached, [true], "its own file is untouched");
     let obs = |m: &Measured| bits(m).iter().map(|b| b[..5].to_vec()).collect::<Vec<_>>();
     assert_eq!(obs(&stale), obs(&first), "the chain is deterministic");
     let rewritten: serde_json::Value = serde_json::from_slice(&std::fs::read(&file).unwrap()).unwrap();
@@ -104,14 +119,21 @@ fn a_cached_reference_chain_is_reused_exactly_and_a_stale_one_is_recomputed() {
 
     // A damaged file: recomputed, not an error.
     std::fs::write(&file, b"{\"key\": 1").unwrap();
+    std::fs::write(&chain_file, b"").unwrap();
     let damaged = measure(&p, 1, log).unwrap();
     assert!(!damaged.runs[0].reference_cached);
+    assert_eq!(damaged.runs[0].chains_cached, [false]);
     assert_eq!(obs(&damaged), obs(&first));
-    assert!(measure(&p, 1, log).unwrap().runs[0].reference_cached);
+    let chain_obs = |m: &Measured| chain_bits(m).iter().map(|b| b[..5].to_vec()).collect::<Vec<_>>();
+    assert_eq!(chain_obs(&damaged), chain_obs(&first));
+    let restored = measure(&p, 1, log).unwrap();
+    assert!(restored.runs[0].reference_cached);
+    assert_eq!(restored.runs[0].chains_cached, [true]);
 
     // With a settle lever beside the reference the paired run is needed: the cache is not used.
     let mut paired = params(&dir);
     paired.settles.push(default_settles().remove(1));
+    paired.chains.clear();
     assert!(!measure(&paired, 1, log).unwrap().runs[0].reference_cached);
     std::fs::remove_dir_all(&dir).unwrap();
 }
