@@ -799,16 +799,8 @@ fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
         let engine = prepared(sys, a.seed)?;
         let dir = work_dir(&a.dir, sys);
         let plain = engine.params().clone();
-        let jumps = crate::sim::Params {
-            ballistic: true,
-            ballistic_grains: true,
-            ..plain.clone()
-        };
-        let predicted = crate::sim::Params {
-            dt: 2e-4,
-            predicted_velocity: true,
-            ..jumps.clone()
-        };
+        let jumps = crate::levers::paper_settle_model(plain.clone());
+        let predicted = crate::levers::predicted_at_2e4(jumps.clone());
         let reference = StaticCriterion::default();
         let mut variants = vec![(plain, reference, "tapas")];
         if !a.no_fast {

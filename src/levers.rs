@@ -79,6 +79,25 @@ pub fn observe(engine: &Engine, layer: &LayerParams) -> Result<Obs> {
     })
 }
 
+/// `params` with the model switches of the `pipelines/paper.toml` settle: ballistic flight of the cell and
+/// of each grain without neighbours (its criterion is `StaticCriterion::paper()`).
+pub fn paper_settle_model(params: Params) -> Params {
+    Params {
+        ballistic: true,
+        ballistic_grains: true,
+        ..params
+    }
+}
+
+/// `params` with predicted velocities at δt 2e-4, the step that halves the cycle, flight and landing.
+pub fn predicted_at_2e4(params: Params) -> Params {
+    Params {
+        dt: 2e-4,
+        predicted_velocity: true,
+        ..params
+    }
+}
+
 /// A settle variant (paired lever).
 #[derive(Debug, Clone)]
 pub struct SettleVariant {
@@ -266,11 +285,7 @@ pub fn default_chains() -> Vec<ChainVariant> {
     };
     let paper = ChainVariant {
         name: "paper.toml settle".into(),
-        params: Params {
-            ballistic: true,
-            ballistic_grains: true,
-            ..p.clone()
-        },
+        params: paper_settle_model(p.clone()),
         criterion: StaticCriterion::paper(),
     };
     vec![
@@ -288,14 +303,7 @@ pub fn default_chains() -> Vec<ChainVariant> {
                 ..p.clone()
             },
         ),
-        mk(
-            "predicted velocity at dt 2e-4",
-            Params {
-                dt: 2e-4,
-                predicted_velocity: true,
-                ..p.clone()
-            },
-        ),
+        mk("predicted velocity at dt 2e-4", predicted_at_2e4(p.clone())),
         mk(
             "predicted velocity at dt 1e-4",
             Params {
@@ -309,11 +317,7 @@ pub fn default_chains() -> Vec<ChainVariant> {
         paper.clone(),
         ChainVariant {
             name: "paper.toml settle with predicted velocity at dt 2e-4".into(),
-            params: Params {
-                dt: 2e-4,
-                predicted_velocity: true,
-                ..paper.params
-            },
+            params: predicted_at_2e4(paper.params),
             criterion: paper.criterion,
         },
         mk(
