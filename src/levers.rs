@@ -950,7 +950,7 @@ pub fn report(p: &LeversParams, m: &Measured) -> String {
         );
         let _ = writeln!(
             s,
-            "| Γ | variant | settle steps | cost (s) | speed-up | ⟨φ⟩ | Δ⟨φ⟩ | Δφ | ⟨Tr Σ⟩ | Δ⟨Tr Σ⟩ | capped |\n|---|---|---|---|---|---|---|---|---|---|---|"
+            "| Γ | variant | settle steps | cost (s) | speed-up | ⟨φ⟩ | Δ⟨φ⟩ | Δφ | ⟨Tr Σ⟩ | Δ⟨Tr Σ⟩ | ⟨z_cm⟩ | Δ⟨z_cm⟩ | capped |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
         );
         for (g, &gamma) in p.gammas.iter().enumerate() {
             // rows[c][k]: chain c (0 = the paired run's reference) of seed k.
@@ -982,22 +982,26 @@ pub fn report(p: &LeversParams, m: &Measured) -> String {
             let all = |seeds: &[Vec<Sample>], f: &dyn Fn(&Sample) -> f64| mean(seeds.iter().flatten().map(f));
             let (phi0, phi0_se) = stats(&rows[0], &|x| x.obs.phi);
             let (tr0, tr0_se) = stats(&rows[0], &|x| x.obs.trace);
+            let (z0, z0_se) = stats(&rows[0], &|x| x.obs.zcm);
             let cost0 = all(&rows[0], &|x| x.cpu);
             for (seeds, name) in rows.iter().zip(names) {
                 let (phi, phi_se) = stats(seeds, &|x| x.obs.phi);
                 let (tr, tr_se) = stats(seeds, &|x| x.obs.trace);
+                let (z, z_se) = stats(seeds, &|x| x.obs.zcm);
                 let cost = all(seeds, &|x| x.cpu);
                 let steps = all(seeds, &|x| x.settle_steps as f64);
                 let capped = seeds.iter().flatten().filter(|x| !x.reached).count();
                 let _ = writeln!(
                     s,
-                    "| {gamma} | {name} | {steps:.0} | {cost:.2} | {:.2} | {phi:.4} ± {phi_se:.4} | {:+.4} ± {:.4} | {:.4} | {tr:.3} ± {tr_se:.3} | {:+.3} ± {:.3} | {capped} |",
+                    "| {gamma} | {name} | {steps:.0} | {cost:.2} | {:.2} | {phi:.4} ± {phi_se:.4} | {:+.4} ± {:.4} | {:.4} | {tr:.3} ± {tr_se:.3} | {:+.3} ± {:.3} | {z:.4} ± {z_se:.4} | {:+.4} ± {:.4} | {capped} |",
                     cost0 / cost,
                     phi - phi0,
                     phi_se.hypot(phi0_se),
                     sd(seeds),
                     tr - tr0,
                     tr_se.hypot(tr0_se),
+                    z - z0,
+                    z_se.hypot(z0_se),
                 );
             }
         }
