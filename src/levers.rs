@@ -273,8 +273,9 @@ pub fn default_settles() -> Vec<SettleVariant> {
     ]
 }
 
-/// The default chain variants: dt 2e-4 and 5e-5, predicted velocities at 2e-4 and 1e-4, skin 0.1 and 0.4,
-/// the planar model.
+/// The default chain variants: dt 2e-4 and 5e-5, predicted velocities at 2e-4 and 1e-4, the `paper.toml`
+/// settle, that settle with each of its three parts left out, and with predicted velocities at 2e-4, skin
+/// 0.1 and 0.4, the planar model.
 pub fn default_chains() -> Vec<ChainVariant> {
     let p = Params::default();
     let c = StaticCriterion::default();
@@ -315,6 +316,31 @@ pub fn default_chains() -> Vec<ChainVariant> {
         // which cannot see an effect that carries over from one tap to the next); then the same on top of
         // the step that halves the cycle, flight and landing (a chain: the step changes the trajectory).
         paper.clone(),
+        // Its parts as chains, each left out in turn: the coarse step, the criterion (translational, 1e-5),
+        // and ballistic flight.
+        ChainVariant {
+            name: "paper.toml settle without the coarse step".into(),
+            params: paper.params.clone(),
+            criterion: StaticCriterion {
+                settle_dt: c.settle_dt,
+                settle_dt_below: c.settle_dt_below,
+                ..paper.criterion
+            },
+        },
+        ChainVariant {
+            name: "paper.toml settle with the reference criterion".into(),
+            params: paper.params.clone(),
+            criterion: StaticCriterion {
+                settle_dt: paper.criterion.settle_dt,
+                settle_dt_below: paper.criterion.settle_dt_below,
+                ..c
+            },
+        },
+        ChainVariant {
+            name: "paper.toml settle without ballistic flight".into(),
+            params: p.clone(),
+            criterion: paper.criterion,
+        },
         ChainVariant {
             name: "paper.toml settle with predicted velocity at dt 2e-4".into(),
             params: predicted_at_2e4(paper.params),

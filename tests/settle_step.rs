@@ -150,4 +150,43 @@ fn the_paper_settle_chain_levers_run_the_paper_campaigns_model_and_criterion() {
     };
     assert_eq!(unit_width(&predicted.params), expected);
     assert_eq!(predicted.criterion, c.run.static_criterion);
+
+    // Its parts, each left out in turn: every other setting stays the campaign's.
+    let reference = StaticCriterion::default();
+    let no_coarse = find("paper.toml settle without the coarse step");
+    assert_eq!(unit_width(&no_coarse.params), campaign);
+    assert_eq!(
+        StaticCriterion {
+            settle_dt: p_dt(&c.run.static_criterion).0,
+            settle_dt_below: p_dt(&c.run.static_criterion).1,
+            ..no_coarse.criterion
+        },
+        c.run.static_criterion
+    );
+    assert_eq!(p_dt(&no_coarse.criterion), p_dt(&reference));
+    let criterion = find("paper.toml settle with the reference criterion");
+    assert_eq!(unit_width(&criterion.params), campaign);
+    assert_eq!(
+        criterion.criterion,
+        StaticCriterion {
+            settle_dt: c.run.static_criterion.settle_dt,
+            settle_dt_below: c.run.static_criterion.settle_dt_below,
+            ..reference
+        }
+    );
+    let stepped = find("paper.toml settle without ballistic flight");
+    assert_eq!(
+        unit_width(&stepped.params),
+        unit_width(&tapas::sim::Params::default())
+    );
+    assert_eq!(
+        unit_width(&tapas::levers::paper_settle_model(stepped.params.clone())),
+        campaign
+    );
+    assert_eq!(stepped.criterion, c.run.static_criterion);
+}
+
+/// A criterion's coarse settle step and the energy below which it starts.
+fn p_dt(c: &StaticCriterion) -> (f64, f64) {
+    (c.settle_dt, c.settle_dt_below)
 }
