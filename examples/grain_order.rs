@@ -1,0 +1,74 @@
+//! Grain order against speed: one settled pack with its grains in pour order (random in space) and the same
+//! grains sorted by position (rows of one diameter, then x), timed alternately in CPU seconds of the thread at rest and through a Γ = 16
+//! cycle with its flight and landing, one thread (diagnostic: does memory locality matter at this N?).
+//!
+//! `cargo run --release --example grain_order -- WIDTH N REPS PACK_FILE`
+use std::path::Path;
+
+use nalgebra::Vector3;
+use tapas::cputime::timed;
+use tapas::run::checkpoint::{self, Checkpoint, Position};
+use tapas::run::config::TapConfig;
+use tapas::run::simulate::run_cycle;
+use tapas::sim::pack::{StaticCriterion, settled_pack};
+use tapas::sim::{Engine, Params};
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let width: f64 = args[0].parse().unwrap();
+    let n: usize = args[1].parse().unwrap();
+    let reps: usize = args[2].parse().unwrap();
+    let file = Path::new(&args[3]);
+    let params = Params {
+        width,
+        ..Params::default()
+    };
+    let snap = if file.exists() {
+        checkpoint::load(file).unwrap().snapshot
+    } else {
+        let e = settled_pack(&params, n, 1, &StaticCriterion::default(), 3_000_000).unwrap();
+        let c = Checkpoint {
+            position: Position {
+                taps_done: 0,
+                gamma_index: 0,
+                tap_in_gamma: 0,
+            },
+            snapshot: e.snapshot(),
+        };
+        checkpoint::save(file, &c).unwrap();
+        c.snapshot
+    };
+    let pour: Vec<Vector3<f64>> = snap.kin.iter().map(|k| k.x).collect();
+    let mut sorted = pour.clone();
+    sorted.sort_by(|a, b| (a.z.floor(), a.x).partial_cmp(&(b.z.floor(), b.x)).unwrap());
+    let tap = TapConfig::default();
+    let mut times = [[Vec::new(), Vec::new()], [Vec::new(), Vec::new()]];
+    let mut zcm = [0.0; 2];
+    for _ in 0..reps {
+        for (k, pos) in [&pour, &sorted].into_iter().enumerate() {
+            // Both start without contact histories, so they are the same physics up to the order of sums.
+            let mut e = Engine::new(params.clone(), pos, 1).unwrap();
+            let ((), rest) = timed(|| e.run(10_000).unwrap());
+            times[k][0].push(rest);
+            let ((), tapped) = timed(|| {
+                run_cycle(&mut e, tap.amplitude(16.0), tap.omega()).unwrap();
+                e.run(150_000).unwrap();
+            });
+            times[k][1].push(tapped);
+            zcm[k] = e.center_of_mass_z();
+        }
+    }
+    for (k, label) in ["pour order", "sorted"].iter().enumerate() {
+        for v in times[k].iter_mut() {
+            v.sort_by(f64::total_cmp);
+        }
+        println!(
+            "N = {n}, {label}: CPU s, rest 10000 steps min {:.3} s median {:.3} s; tap 16 + 150000 steps min {:.3} s median {:.3} s; z_cm after {:.6}",
+            times[k][0][0],
+            times[k][0][reps / 2],
+            times[k][1][0],
+            times[k][1][reps / 2],
+            zcm[k]
+        );
+    }
+}
