@@ -6,11 +6,10 @@
 use std::path::Path;
 
 use nalgebra::Vector3;
+use tapas::bench::cached_pack;
 use tapas::cputime::timed;
-use tapas::run::checkpoint::{self, Checkpoint, Position};
 use tapas::run::config::TapConfig;
 use tapas::run::simulate::run_cycle;
-use tapas::sim::pack::{StaticCriterion, settled_pack};
 use tapas::sim::{Engine, Params};
 
 fn main() {
@@ -23,21 +22,7 @@ fn main() {
         width,
         ..Params::default()
     };
-    let snap = if file.exists() {
-        checkpoint::load(file).unwrap().snapshot
-    } else {
-        let e = settled_pack(&params, n, 1, &StaticCriterion::default(), 3_000_000).unwrap();
-        let c = Checkpoint {
-            position: Position {
-                taps_done: 0,
-                gamma_index: 0,
-                tap_in_gamma: 0,
-            },
-            snapshot: e.snapshot(),
-        };
-        checkpoint::save(file, &c).unwrap();
-        c.snapshot
-    };
+    let snap = cached_pack(&params, n, file).unwrap();
     let pour: Vec<Vector3<f64>> = snap.kin.iter().map(|k| k.x).collect();
     let mut sorted = pour.clone();
     sorted.sort_by(|a, b| (a.z.floor(), a.x).partial_cmp(&(b.z.floor(), b.x)).unwrap());

@@ -7,10 +7,9 @@
 use std::path::Path;
 use std::time::Instant;
 
-use tapas::run::checkpoint::{self, Checkpoint, Position};
+use tapas::bench::cached_pack;
 use tapas::run::config::TapConfig;
 use tapas::run::simulate::run_cycle;
-use tapas::sim::pack::{StaticCriterion, settled_pack};
 use tapas::sim::{Engine, Params};
 
 fn main() {
@@ -24,21 +23,7 @@ fn main() {
         width,
         ..Params::default()
     };
-    let snap = if file.exists() {
-        checkpoint::load(file).unwrap().snapshot
-    } else {
-        let e = settled_pack(&params, n, 1, &StaticCriterion::default(), 3_000_000).unwrap();
-        let c = Checkpoint {
-            position: Position {
-                taps_done: 0,
-                gamma_index: 0,
-                tap_in_gamma: 0,
-            },
-            snapshot: e.snapshot(),
-        };
-        checkpoint::save(file, &c).unwrap();
-        c.snapshot
-    };
+    let snap = cached_pack(&params, n, file).unwrap();
     let tap = TapConfig::default();
     let (mut rest, mut tapped) = (Vec::new(), Vec::new());
     let mut check = 0.0;

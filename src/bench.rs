@@ -1,9 +1,12 @@
 //! `tapas bench`: engine throughput in particle-steps per second on settled packs, at rest and during a
 //! tap, for 1 and 2 threads and both models, printed as a table.
 
+use std::path::Path;
 use std::time::Instant;
 
 use crate::error::Result;
+use crate::run::checkpoint::{self, Checkpoint, Position};
+use crate::sim::engine::Snapshot;
 use crate::sim::pack::{StaticCriterion, settled_pack};
 use crate::sim::{Engine, Model, Params};
 
@@ -71,6 +74,25 @@ pub fn settled_engine(sys: &System, seed: u64, settle_cap: u64) -> Result<Engine
         ..Params::default()
     };
     settled_pack(&params, sys.n, seed, &StaticCriterion::default(), settle_cap)
+}
+
+/// The settled pack of `n` grains for `params` (seed 1, reference criterion) kept in `file`: read when the
+/// file exists, else prepared and saved, so that timing runs of two builds start from the same state.
+pub fn cached_pack(params: &Params, n: usize, file: &Path) -> Result<Snapshot> {
+    if file.exists() {
+        return Ok(checkpoint::load(file)?.snapshot);
+    }
+    let e = settled_pack(params, n, 1, &StaticCriterion::default(), 3_000_000)?;
+    let c = Checkpoint {
+        position: Position {
+            taps_done: 0,
+            gamma_index: 0,
+            tap_in_gamma: 0,
+        },
+        snapshot: e.snapshot(),
+    };
+    checkpoint::save(file, &c)?;
+    Ok(c.snapshot)
 }
 
 /// Times `steps` steps of `engine` in its current phase.
