@@ -510,10 +510,10 @@ fn fingerprint(engine: &Engine) -> u64 {
     h
 }
 
-/// A reference chain as kept on disk: every sample's floats as their bits, so a reuse is exact.
+/// A chain as kept on disk: every sample's floats as their bits, so a reuse is exact.
 #[derive(serde::Serialize, serde::Deserialize)]
 struct CachedChain {
-    /// Everything the chain depends on, as `reference_key` writes it.
+    /// Everything the chain depends on, as `chain_key` writes it.
     key: String,
     /// `fingerprint` of the state after the first tap.
     first_tap: u64,
@@ -521,7 +521,7 @@ struct CachedChain {
     samples: Vec<Vec<CachedSample>>,
 }
 
-/// One reference `Sample`, floats as bits.
+/// One `Sample`, floats as bits.
 #[derive(serde::Serialize, serde::Deserialize)]
 struct CachedSample {
     phi: u64,
