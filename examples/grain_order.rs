@@ -3,42 +3,42 @@
 //! cycle with its flight and landing, one thread (diagnostic: does memory locality matter at this N?).
 //!
 //! `cargo run --release --example grain_order -- WIDTH N REPS PACK_FILE`
-use std::path::Path;
-
 use nalgebra::Vector3;
-use tapas::bench::cached_pack;
+use tapas::bench::{TimingArgs, cached_pack, timing_args};
 use tapas::cputime::timed;
 use tapas::run::config::TapConfig;
 use tapas::run::simulate::run_cycle;
-use tapas::sim::{Engine, Params};
+use tapas::sim::Engine;
 
-fn main() {
+fn main() -> tapas::error::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let width: f64 = args[0].parse().unwrap();
-    let n: usize = args[1].parse().unwrap();
-    let reps: usize = args[2].parse().unwrap();
-    let file = Path::new(&args[3]);
-    let params = Params {
-        width,
-        ..Params::default()
-    };
-    let snap = cached_pack(&params, n, file).unwrap();
+    let TimingArgs {
+        params,
+        n,
+        reps,
+        file,
+        ..
+    } = timing_args(&args)?;
+    let snap = cached_pack(&params, n, &file)?;
     let pour: Vec<Vector3<f64>> = snap.kin.iter().map(|k| k.x).collect();
     let mut sorted = pour.clone();
-    sorted.sort_by(|a, b| (a.z.floor(), a.x).partial_cmp(&(b.z.floor(), b.x)).unwrap());
+    sorted.sort_by(|a, b| a.z.floor().total_cmp(&b.z.floor()).then(a.x.total_cmp(&b.x)));
     let tap = TapConfig::default();
     let mut times = [[Vec::new(), Vec::new()], [Vec::new(), Vec::new()]];
     let mut zcm = [0.0; 2];
     for _ in 0..reps {
         for (k, pos) in [&pour, &sorted].into_iter().enumerate() {
             // Both start without contact histories, so they are the same physics up to the order of sums.
-            let mut e = Engine::new(params.clone(), pos, 1).unwrap();
-            let ((), rest) = timed(|| e.run(10_000).unwrap());
+            let mut e = Engine::new(params.clone(), pos, 1)?;
+            let (r, rest) = timed(|| e.run(10_000));
+            r?;
             times[k][0].push(rest);
-            let ((), tapped) = timed(|| {
-                run_cycle(&mut e, tap.amplitude(16.0), tap.omega()).unwrap();
-                e.run(150_000).unwrap();
+            let (r, tapped) = timed(|| -> tapas::error::Result<()> {
+                run_cycle(&mut e, tap.amplitude(16.0), tap.omega())?;
+                e.run(150_000)?;
+                Ok(())
             });
+            r?;
             times[k][1].push(tapped);
             zcm[k] = e.center_of_mass_z();
         }
@@ -56,4 +56,5 @@ fn main() {
             zcm[k]
         );
     }
+    Ok(())
 }

@@ -4,42 +4,40 @@
 //!
 //! `cargo run --release --example step_timing -- WIDTH N REPS PACK_FILE [rest]` (`rest`: only the steps at
 //! rest, for an instruction count under `valgrind --tool=callgrind`)
-use std::path::Path;
 use std::time::Instant;
 
-use tapas::bench::cached_pack;
+use tapas::bench::{TimingArgs, cached_pack, timing_args};
 use tapas::run::config::TapConfig;
 use tapas::run::simulate::run_cycle;
-use tapas::sim::{Engine, Params};
+use tapas::sim::Engine;
 
-fn main() {
+fn main() -> tapas::error::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let width: f64 = args[0].parse().unwrap();
-    let n: usize = args[1].parse().unwrap();
-    let reps: usize = args[2].parse().unwrap();
-    let file = Path::new(&args[3]);
-    let rest_only = args.get(4).is_some_and(|a| a == "rest");
-    let params = Params {
-        width,
-        ..Params::default()
-    };
-    let snap = cached_pack(&params, n, file).unwrap();
+    let TimingArgs {
+        params,
+        n,
+        reps,
+        file,
+        more,
+    } = timing_args(&args)?;
+    let rest_only = more.first().is_some_and(|a| a == "rest");
+    let snap = cached_pack(&params, n, &file)?;
     let tap = TapConfig::default();
     let (mut rest, mut tapped) = (Vec::new(), Vec::new());
     let mut check = 0.0;
     for _ in 0..reps {
-        let mut e = Engine::from_snapshot(params.clone(), &snap, 1).unwrap();
+        let mut e = Engine::from_snapshot(params.clone(), &snap, 1)?;
         let t = Instant::now();
-        e.run(10_000).unwrap();
+        e.run(10_000)?;
         rest.push(t.elapsed().as_secs_f64());
         if rest_only {
             tapped.push(0.0);
             continue;
         }
-        let mut e = Engine::from_snapshot(params.clone(), &snap, 1).unwrap();
+        let mut e = Engine::from_snapshot(params.clone(), &snap, 1)?;
         let t = Instant::now();
-        run_cycle(&mut e, tap.amplitude(16.0), tap.omega()).unwrap();
-        e.run(150_000).unwrap();
+        run_cycle(&mut e, tap.amplitude(16.0), tap.omega())?;
+        e.run(150_000)?;
         tapped.push(t.elapsed().as_secs_f64());
         check = e.center_of_mass_z();
     }
@@ -52,4 +50,5 @@ fn main() {
     println!(
         "N = {n}: rest 10000 steps min {r0:.3} s median {rm:.3} s; tap 16 + 150000 steps min {t0:.3} s median {tm:.3} s; z_cm after {check:.12}"
     );
+    Ok(())
 }

@@ -1,10 +1,10 @@
 //! `tapas bench`: engine throughput in particle-steps per second on settled packs, at rest and during a
 //! tap, for 1 and 2 threads and both models, printed as a table.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::run::checkpoint::{self, Checkpoint, Position};
 use crate::sim::engine::Snapshot;
 use crate::sim::pack::{StaticCriterion, settled_pack};
@@ -74,6 +74,59 @@ pub fn settled_engine(sys: &System, seed: u64, settle_cap: u64) -> Result<Engine
         ..Params::default()
     };
     settled_pack(&params, sys.n, seed, &StaticCriterion::default(), settle_cap)
+}
+
+/// The arguments `WIDTH N REPS PACK_FILE [MORE…]` of the timing examples, checked.
+#[derive(Debug, Clone)]
+pub struct TimingArgs {
+    /// The reference parameters with the cell width `WIDTH`.
+    pub params: Params,
+    /// Number of grains `N`.
+    pub n: usize,
+    /// Repetitions `REPS` (at least 1).
+    pub reps: usize,
+    /// The prepared pack's file `PACK_FILE` (see [`cached_pack`]).
+    pub file: PathBuf,
+    /// What follows, for the example to read.
+    pub more: Vec<String>,
+}
+
+/// Reads [`TimingArgs`] from `args` (without the program name); a missing or bad one is an error naming it.
+pub fn timing_args(args: &[String]) -> Result<TimingArgs> {
+    let arg = |k: usize, name: &str, allowed: &str| -> Result<String> {
+        args.get(k).cloned().ok_or_else(|| Error::Parameter {
+            name: name.into(),
+            value: "(missing)".into(),
+            allowed: allowed.into(),
+        })
+    };
+    let bad = |name: &str, value: String, allowed: &str| Error::Parameter {
+        name: name.into(),
+        value,
+        allowed: allowed.into(),
+    };
+    let width = arg(0, "WIDTH", "a cell width > 1 (diameters)")?;
+    let width = match width.parse::<f64>() {
+        Ok(w) if w.is_finite() && w > 1.0 => w,
+        _ => return Err(bad("WIDTH", width, "a cell width > 1 (diameters)")),
+    };
+    let count = |k: usize, name: &str| -> Result<usize> {
+        let v = arg(k, name, "an integer ≥ 1")?;
+        match v.parse::<usize>() {
+            Ok(c) if c >= 1 => Ok(c),
+            _ => Err(bad(name, v, "an integer ≥ 1")),
+        }
+    };
+    Ok(TimingArgs {
+        params: Params {
+            width,
+            ..Params::default()
+        },
+        n: count(1, "N")?,
+        reps: count(2, "REPS")?,
+        file: PathBuf::from(arg(3, "PACK_FILE", "a file path")?),
+        more: args.get(4..).unwrap_or_default().to_vec(),
+    })
 }
 
 /// The settled pack of `n` grains for `params` (seed 1, reference criterion) kept in `file`: read when the
@@ -157,4 +210,39 @@ pub fn format_row(r: &Row) -> String {
         "{:<20} {:<10} {:>7} {:>8} {:>9.3} {:>16.3e} {:>8.2}",
         r.system, r.phase, r.threads, r.steps, r.seconds, r.particle_steps_per_s, r.pairs_per_grain
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(a: &[&str]) -> Vec<String> {
+        a.iter().map(|s| s.to_string()).collect()
+    }
+
+    #[test]
+    fn timing_args_read_the_four_and_name_a_bad_one() {
+        let t = timing_args(&args(&["27.3", "546", "5", "pack.bin", "rest"])).unwrap();
+        assert_eq!((t.params.width, t.n, t.reps), (27.3, 546, 5));
+        assert_eq!(t.file, PathBuf::from("pack.bin"));
+        assert_eq!(t.more, vec!["rest".to_string()]);
+        assert!(
+            timing_args(&args(&["27.3", "546", "5", "p"]))
+                .unwrap()
+                .more
+                .is_empty()
+        );
+        for (a, name) in [
+            (vec!["x", "546", "5", "p"], "WIDTH"),
+            (vec!["0.5", "546", "5", "p"], "WIDTH"),
+            (vec!["27.3", "-3", "5", "p"], "N"),
+            (vec!["27.3", "546", "0", "p"], "REPS"),
+            (vec!["27.3", "546", "5"], "PACK_FILE"),
+        ] {
+            match timing_args(&args(&a)) {
+                Err(Error::Parameter { name: n, .. }) => assert_eq!(n, name, "{a:?}"),
+                other => panic!("{a:?}: {other:?}"),
+            }
+        }
+    }
 }
