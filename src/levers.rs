@@ -91,8 +91,13 @@ pub fn paper_settle_model(params: Params) -> Params {
 
 /// `params` with predicted velocities at δt 2e-4, the step that halves the cycle, flight and landing.
 pub fn predicted_at_2e4(params: Params) -> Params {
+    predicted_at(params, 2e-4)
+}
+
+/// `params` with predicted velocities at the step `dt` for the whole tap.
+pub fn predicted_at(params: Params, dt: f64) -> Params {
     Params {
-        dt: 2e-4,
+        dt,
         predicted_velocity: true,
         ..params
     }
@@ -274,8 +279,8 @@ pub fn default_settles() -> Vec<SettleVariant> {
 }
 
 /// The default chain variants: dt 2e-4 and 5e-5, predicted velocities at 2e-4 and 1e-4, the `paper.toml`
-/// settle, that settle with each of its three parts left out, and with predicted velocities at 2e-4, skin
-/// 0.1 and 0.4, the planar model.
+/// settle, that settle with each of its three parts left out, and with predicted velocities at 2e-4 and at
+/// 3.5e-4, skin 0.1 and 0.4, the planar model.
 pub fn default_chains() -> Vec<ChainVariant> {
     let p = Params::default();
     let c = StaticCriterion::default();
@@ -343,7 +348,16 @@ pub fn default_chains() -> Vec<ChainVariant> {
         },
         ChainVariant {
             name: "paper.toml settle with predicted velocity at dt 2e-4".into(),
-            params: predicted_at_2e4(paper.params),
+            params: predicted_at_2e4(paper.params.clone()),
+            criterion: paper.criterion,
+        },
+        // The whole tap at the settle's coarse step, the largest that resolves a collision by 20 steps.
+        // Predicted velocities keep the restitution error second order: 0.8 % in e_n at 3.5e-4 against 0.2 %
+        // of the reference at 1e-4; the tangential errors stay first order, 3 % against 1 % in the spin
+        // after an oblique impact (`tapas levers --collisions 8 [--predicted-velocity]`).
+        ChainVariant {
+            name: "paper.toml settle with predicted velocity at dt 3.5e-4".into(),
+            params: predicted_at(paper.params, paper.criterion.settle_dt),
             criterion: paper.criterion,
         },
         mk(

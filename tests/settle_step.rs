@@ -150,6 +150,15 @@ fn the_paper_settle_chain_levers_run_the_paper_campaigns_model_and_criterion() {
     };
     assert_eq!(unit_width(&predicted.params), expected);
     assert_eq!(predicted.criterion, c.run.static_criterion);
+    // The whole tap at the coarse step of the settle.
+    let coarse = find("paper.toml settle with predicted velocity at dt 3.5e-4");
+    let expected = tapas::sim::Params {
+        dt: 3.5e-4,
+        predicted_velocity: true,
+        ..campaign.clone()
+    };
+    assert_eq!(unit_width(&coarse.params), expected);
+    assert_eq!(coarse.criterion, c.run.static_criterion);
 
     // Its parts, each left out in turn: every other setting stays the campaign's.
     let reference = StaticCriterion::default();
