@@ -263,8 +263,8 @@ pub struct BenchLammpsArgs {
     /// ballistic flight, the step 3.5e-4 once the bed has landed), with and without predicted velocities.
     #[arg(long)]
     pub no_fast: bool,
-    /// Leave out the line of tapas with that settle and predicted velocities at δt 2e-4
-    /// (`[model] predicted_velocity`).
+    /// Leave out the lines of tapas with that settle and predicted velocities (`[model]
+    /// predicted_velocity`) at δt 2e-4 and at δt 3.5e-4.
     #[arg(long)]
     pub no_predicted: bool,
     /// Runs at a time (LAMMPS and tapas side by side; each serial and timed in CPU seconds).
@@ -801,6 +801,7 @@ fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
         let plain = engine.params().clone();
         let jumps = crate::levers::paper_settle_model(plain.clone());
         let predicted = crate::levers::predicted_at_2e4(jumps.clone());
+        let coarse = crate::levers::predicted_at(jumps.clone(), fast.settle_dt);
         let reference = StaticCriterion::default();
         let mut variants = vec![(plain, reference, "tapas")];
         if !a.no_fast {
@@ -814,6 +815,11 @@ fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
                     predicted,
                     fast,
                     "tapas, paper.toml settle and predicted velocities at δt 2e-4",
+                ));
+                variants.push((
+                    coarse,
+                    fast,
+                    "tapas, paper.toml settle and predicted velocities at δt 3.5e-4",
                 ));
             }
         }
