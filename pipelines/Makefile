@@ -4,6 +4,7 @@
 #   make -C pipelines paper -j 16     the paper-scale campaign (paper.toml), realizations in parallel
 #   make -C pipelines sample          re-analyse the committed sample campaign in data/ (no simulation)
 #   make -C pipelines bench           engine and analysis-chain benchmarks
+#   make -C pipelines bench-lammps    side by side with LAMMPS (installs Debian's lammps if missing)
 #
 # Every stage is a target whose inputs are files of one run (or, for ensemble and plot, of the tree), so
 # `make -j N` runs N realizations at once, and editing a layer parameter (DEPTH=…) re-runs only the layer
@@ -20,7 +21,7 @@ OUT ?= $(ROOT)/pipelines/runs
 # Jobs (realizations, then per-run stages) at a time: all cores unless `make -j N` or JOBS=N says otherwise.
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: demo paper sample campaign analysis build bench clean
+.PHONY: demo paper sample campaign analysis build bench bench-lammps clean
 .DELETE_ON_ERROR:
 
 # ---- what to run --------------------------------------------------------------------------------------
@@ -123,6 +124,20 @@ $(OUT)/bench.txt: $(TAPAS)
 	$(TAPAS) bench-chain --dir $(OUT)/bench-chain >> $@.tmp2 && cat $@.tmp2 >> $@ && rm $@.tmp2
 
 bench: $(OUT)/bench.txt
+	@cat $<
+
+# Side by side with LAMMPS on the same model and pack (README, Performance; about 20 minutes on 2 cores).
+# Debian's `lammps` is installed first when $(LMP) is not on the PATH (as root, or through sudo).
+LMP ?= lmp
+$(OUT)/bench-lammps.md: $(TAPAS)
+	mkdir -p $(OUT)
+	@command -v $(LMP) >/dev/null 2>&1 || { \
+	  echo "$(LMP) not found: installing Debian's lammps"; \
+	  if [ "$$(id -u)" = 0 ]; then SUDO=; else SUDO=sudo; fi; \
+	  $$SUDO apt-get update -q && $$SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q lammps; }
+	$(TAPAS) bench-lammps --lmp $(LMP) --dir $(OUT)/bench-lammps --out $@
+
+bench-lammps: $(OUT)/bench-lammps.md
 	@cat $<
 
 clean:
