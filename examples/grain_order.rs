@@ -4,8 +4,8 @@
 //!
 //! `cargo run --release --example grain_order -- WIDTH N REPS PACK_FILE`
 use nalgebra::Vector3;
-use tapas::bench::{TimingArgs, cached_pack, timing_args};
-use tapas::cputime::timed;
+use tapas::perf::bench::{TimingArgs, cached_pack, timing_args};
+use tapas::perf::cputime::timed;
 use tapas::run::config::TapConfig;
 use tapas::run::simulate::run_cycle;
 use tapas::sim::Engine;

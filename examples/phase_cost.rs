@@ -49,7 +49,7 @@ fn main() {
     ];
     let t_all = Instant::now();
     // Thread CPU seconds, read only where a phase ends (a read costs microseconds, 10 ms resolution).
-    let cpu = || tapas::cputime::thread_seconds().expect("CPU seconds need Linux /proc");
+    let cpu = || tapas::perf::cputime::thread_seconds().expect("CPU seconds need Linux /proc");
     for _ in 0..taps {
         let (t0, s0, b0) = (cpu(), e.step_index(), e.rebuilds());
         run_cycle(&mut e, tap.amplitude(gamma), tap.omega()).unwrap();

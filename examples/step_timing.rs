@@ -6,7 +6,7 @@
 //! rest, for an instruction count under `valgrind --tool=callgrind`)
 use std::time::Instant;
 
-use tapas::bench::{TimingArgs, cached_pack, timing_args};
+use tapas::perf::bench::{TimingArgs, cached_pack, timing_args};
 use tapas::run::config::TapConfig;
 use tapas::run::simulate::run_cycle;
 use tapas::sim::Engine;

@@ -1,6 +1,7 @@
 # Pipelines chaining the tapas stages. Run from the repository root: make -C pipelines <target>.
 #
-#   make -C pipelines demo            the demo campaign → every stage → ensemble → figures (the main job)
+#   make -C pipelines demo            the demo campaign → every stage → ensemble → figures → report (main job)
+#   make -C pipelines findings        the findings campaign (≈ 1.5–2 h on 2 cores) and its report
 #   make -C pipelines paper -j 16     the paper-scale campaign (paper.toml), realizations in parallel
 #   make -C pipelines sample          re-analyse the committed sample campaign in data/ (no simulation)
 #   make -C pipelines bench           engine and analysis-chain benchmarks
@@ -14,14 +15,14 @@ CARGO ?= cargo
 ROOT := $(abspath ..)
 # The optimised dev build (opt-level 3, the build `cargo test` makes, so no second build of the
 # dependencies); it lands where cargo puts it (CARGO_TARGET_DIR when set). Measured as fast as a fat-LTO
-# release build on the engine benchmark (README, Performance).
+# release build on the engine benchmark (docs/performance.md).
 TARGET_DIR := $(or $(CARGO_TARGET_DIR),$(ROOT)/target)
 TAPAS := $(TARGET_DIR)/debug/tapas
 OUT ?= $(ROOT)/pipelines/runs
 # Jobs (realizations, then per-run stages) at a time: all cores unless `make -j N` or JOBS=N says otherwise.
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: demo paper sample campaign analysis build bench bench-lammps clean
+.PHONY: demo findings findings-docs paper sample campaign analysis build bench bench-lammps clean
 .DELETE_ON_ERROR:
 
 # ---- what to run --------------------------------------------------------------------------------------
@@ -29,7 +30,24 @@ JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 # so the demo measures means 5 d below the surface (as the paper's Fig. 2 layer) and fluctuations in a
 # 3 d + 8 d layer. The paper-scale target uses the paper's layers (Sec. III D): D = 10, T = 3 and T = 15.
 demo:
-	$(MAKE) -j$(JOBS) campaign CAMPAIGN=demo.toml NAME=demo DEPTH=5 THICKNESS=3 FDEPTH=3 FTHICKNESS=8 K_AVG=4
+	$(MAKE) -j$(JOBS) campaign CAMPAIGN=demo.toml NAME=demo DEPTH=5 THICKNESS=3 FDEPTH=3 FTHICKNESS=8 K_AVG=4 \
+	  EXTRA_LAYERS=D5_T3_M2_flat
+
+# The findings campaign (findings.toml, about 1.5–2 h on 2 cores): the paper's layers, the thickness sweep
+# of F7 and the flat layer of F8, then the report. `findings-docs` copies its report, figures and
+# campaign tables into docs/findings/.
+FINDINGS_LAYERS := D10_T1_M2 D10_T2_M2 D10_T5_M2 D10_T8_M2 D10_T3_M2_flat
+findings:
+	$(MAKE) -j$(JOBS) campaign CAMPAIGN=findings.toml NAME=findings DEPTH=10 THICKNESS=3 FDEPTH=10 FTHICKNESS=15 \
+	  K_AVG=5 EXTRA_LAYERS="$(FINDINGS_LAYERS)"
+
+FINDINGS_FIGS := $(OUT)/findings/figures-D10_T3_M2-D10_T15_M2
+findings-docs:
+	mkdir -p $(ROOT)/docs/findings/figures $(ROOT)/docs/findings/tables
+	cp $(FINDINGS_FIGS)/*.png $(FINDINGS_FIGS)/*.svg $(ROOT)/docs/findings/figures/
+	cp $(OUT)/findings/tree/*.parquet $(OUT)/findings/tree/*.txt $(ROOT)/docs/findings/tables/
+	$(TAPAS) report $(OUT)/findings/tree --layer D10_T3_M2 --fluct-layer D10_T15_M2 --k-avg 5 \
+	  --figures $(ROOT)/docs/findings/figures --out $(ROOT)/docs/findings
 
 paper:
 	$(MAKE) -j$(JOBS) campaign CAMPAIGN=paper.toml NAME=paper DEPTH=10 THICKNESS=3 FDEPTH=10 FTHICKNESS=15 K_AVG=100
@@ -55,11 +73,13 @@ MARGIN ?= 2
 K_AVG ?= 100
 LAYER := D$(DEPTH)_T$(THICKNESS)_M$(MARGIN)
 FLAYER := D$(FDEPTH)_T$(FTHICKNESS)_M$(MARGIN)
-LAYERS := $(sort $(LAYER) $(FLAYER))
+# Further layers for the report (the thickness sweep of F7, the flat layer of F8), e.g. D10_T1_M2 D10_T3_M2_flat.
+EXTRA_LAYERS ?=
+LAYERS := $(sort $(LAYER) $(FLAYER) $(EXTRA_LAYERS))
 
 build: $(TAPAS)
 
-$(TAPAS): $(wildcard $(ROOT)/src/*.rs $(ROOT)/src/*/*.rs) $(ROOT)/Cargo.toml
+$(TAPAS): $(wildcard $(ROOT)/src/*.rs $(ROOT)/src/*/*.rs $(ROOT)/src/*/*/*.rs) $(ROOT)/Cargo.toml
 	cd $(ROOT) && $(CARGO) build
 
 # Runs of the campaign, listed by tapas itself (after the build: hence the recursive make).
@@ -73,7 +93,7 @@ PER_RUN := taps surface stress $(foreach l,$(LAYERS),layer_$(l) voronoi_$(l) obs
 RUN_FILES := $(foreach d,$(RUN_DIRS),$(foreach f,$(PER_RUN),$(d)/$(f).parquet))
 ENSEMBLES := $(foreach l,$(LAYERS),$(TREE)/ensemble_$(l).parquet)
 
-analysis: $(RUN_FILES) $(FIGURES)/.done
+analysis: $(RUN_FILES) $(FIGURES)/report.html
 
 # One realization: resumable (a killed run continues from its checkpoint when make is re-run).
 $(TREE)/%/taps.parquet: | $(TAPAS)
@@ -85,28 +105,20 @@ $(TREE)/%/surface.parquet: $(TREE)/%/taps.parquet
 $(TREE)/%/stress.parquet: $(TREE)/%/taps.parquet
 	$(TAPAS) stress $(TREE)/$*
 
-# Layer files carry their parameters in their names (D…_T…_M…), so two definitions live side by side.
-$(TREE)/%/layer_$(LAYER).parquet: $(TREE)/%/surface.parquet
-	$(TAPAS) layer $(TREE)/$* --depth $(DEPTH) --thickness $(THICKNESS) --wall-margin $(MARGIN)
+# Layer files carry their parameters in their names (D…_T…_M…[_flat]), so several definitions live side
+# by side; one set of rules per layer, its depth, thickness, margin and flatness read back from the name.
+layer_word = $(patsubst $(1)%,%,$(word $(2),$(subst _, ,$(3))))
+define LAYER_RULES
+$(TREE)/%/layer_$(1).parquet: $(TREE)/%/surface.parquet
+	$(TAPAS) layer $(TREE)/$$* --depth $(call layer_word,D,1,$(1)) --thickness $(call layer_word,T,2,$(1)) --wall-margin $(call layer_word,M,3,$(1)) $(if $(filter flat,$(word 4,$(subst _, ,$(1)))),--flat,)
 
-ifneq ($(FLAYER),$(LAYER))
-$(TREE)/%/layer_$(FLAYER).parquet: $(TREE)/%/surface.parquet
-	$(TAPAS) layer $(TREE)/$* --depth $(FDEPTH) --thickness $(FTHICKNESS) --wall-margin $(MARGIN)
-endif
+$(TREE)/%/voronoi_$(1).parquet: $(TREE)/%/layer_$(1).parquet
+	$(TAPAS) voronoi $(TREE)/$$* --layer $(1)
 
-$(TREE)/%/voronoi_$(LAYER).parquet: $(TREE)/%/layer_$(LAYER).parquet
-	$(TAPAS) voronoi $(TREE)/$* --layer $(LAYER)
-
-$(TREE)/%/observables_$(LAYER).parquet: $(TREE)/%/voronoi_$(LAYER).parquet $(TREE)/%/stress.parquet
-	$(TAPAS) observables $(TREE)/$* --layer $(LAYER)
-
-ifneq ($(FLAYER),$(LAYER))
-$(TREE)/%/voronoi_$(FLAYER).parquet: $(TREE)/%/layer_$(FLAYER).parquet
-	$(TAPAS) voronoi $(TREE)/$* --layer $(FLAYER)
-
-$(TREE)/%/observables_$(FLAYER).parquet: $(TREE)/%/voronoi_$(FLAYER).parquet $(TREE)/%/stress.parquet
-	$(TAPAS) observables $(TREE)/$* --layer $(FLAYER)
-endif
+$(TREE)/%/observables_$(1).parquet: $(TREE)/%/voronoi_$(1).parquet $(TREE)/%/stress.parquet
+	$(TAPAS) observables $(TREE)/$$* --layer $(1)
+endef
+$(foreach l,$(LAYERS),$(eval $(call LAYER_RULES,$(l))))
 
 $(TREE)/ensemble_%.parquet: $(foreach d,$(RUN_DIRS),$(d)/observables_%.parquet)
 	$(TAPAS) ensemble $(TREE) --layer $* --k-avg $(K_AVG) > $(TREE)/ensemble_$*.txt
@@ -117,6 +129,11 @@ $(FIGURES)/.done: $(ENSEMBLES)
 	touch $@
 	@echo "figures in $(FIGURES)"
 
+# The paper's findings measured (report.md, report.html next to the figures); reads every layer's tables.
+$(FIGURES)/report.html: $(FIGURES)/.done
+	$(TAPAS) report $(TREE) --layer $(LAYER) --fluct-layer $(FLAYER) --k-avg $(K_AVG) --figures $(FIGURES)
+	@echo "report: $(FIGURES)/report.html"
+
 # ---- benchmarks ---------------------------------------------------------------------------------------
 $(OUT)/bench.txt: $(TAPAS)
 	mkdir -p $(OUT)
@@ -126,7 +143,7 @@ $(OUT)/bench.txt: $(TAPAS)
 bench: $(OUT)/bench.txt
 	@cat $<
 
-# Side by side with LAMMPS on the same model and pack (README, Performance; about 20 minutes on 2 cores).
+# Side by side with LAMMPS on the same model and pack (docs/performance.md; about 20 minutes on 2 cores).
 # Debian's `lammps` is installed first when $(LMP) is not on the PATH (as root, or through sudo).
 LMP ?= lmp
 $(OUT)/bench-lammps.md: $(TAPAS)

@@ -3,14 +3,11 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
-pub mod bench;
-pub mod bench_chain;
-pub mod bench_lammps;
 pub mod cli;
-pub mod cputime;
+pub mod ensemble;
 pub mod error;
 pub mod io;
-pub mod levers;
+pub mod perf;
 pub mod plot;
 pub mod run;
 pub mod sim;

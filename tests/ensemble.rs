@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use tapas::analysis::ensemble::{EnsembleParams, ensemble};
+use tapas::ensemble::statistics::{EnsembleParams, ensemble};
 use tapas::io::parquet::write_table;
 use tapas::io::schema::{self, ColumnData, TapRow, batch_from, ecol};
 use tapas::io::table::Table;

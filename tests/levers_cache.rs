@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use tapas::analysis::layer::LayerParams;
-use tapas::levers::{
+use tapas::perf::levers::{
     LeversParams, Measured, Sample, SettleVariant, default_chains, default_settles, measure,
 };
 use tapas::sim::pack::StaticCriterion;

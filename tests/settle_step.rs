@@ -132,7 +132,7 @@ fn the_paper_settle_chain_levers_run_the_paper_campaigns_model_and_criterion() {
     // The chains that measure the campaign's settle as a whole must be that settle, with and without
     // predicted velocities at 2e-4 on top (the width is the levers system's).
     let c = paper_campaign();
-    let chains = tapas::levers::default_chains();
+    let chains = tapas::perf::levers::default_chains();
     let find = |name: &str| chains.iter().find(|v| v.name == name).unwrap().clone();
     let unit_width = |p: &tapas::sim::Params| tapas::sim::Params {
         width: 1.0,
@@ -189,7 +189,7 @@ fn the_paper_settle_chain_levers_run_the_paper_campaigns_model_and_criterion() {
         unit_width(&tapas::sim::Params::default())
     );
     assert_eq!(
-        unit_width(&tapas::levers::paper_settle_model(stepped.params.clone())),
+        unit_width(&tapas::perf::levers::paper_settle_model(stepped.params.clone())),
         campaign
     );
     assert_eq!(stepped.criterion, c.run.static_criterion);

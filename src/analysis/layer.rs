@@ -5,6 +5,9 @@
 //!
 //! Grain i is a member iff D ≤ depth_i ≤ D + T and wall_margin ≤ x_i ≤ L − wall_margin. All four bounds
 //! are inclusive. Depths come from [`super::surface::depths`].
+//!
+//! The flat layer (`flat`, for the paper's comparison in Sec. III D) measures depth from the mean height
+//! of the configuration's free-surface profile instead of the local surface: a horizontal band.
 
 use crate::error::{Error, Result};
 
@@ -17,6 +20,8 @@ pub struct LayerParams {
     pub thickness: f64,
     /// Least distance of a member's centre from either side wall (default 2).
     pub wall_margin: f64,
+    /// Depth below the mean surface height (a horizontal band) instead of below the local surface.
+    pub flat: bool,
 }
 
 impl Default for LayerParams {
@@ -25,6 +30,7 @@ impl Default for LayerParams {
             depth: 10.0,
             thickness: 3.0,
             wall_margin: 2.0,
+            flat: false,
         }
     }
 }
@@ -43,17 +49,20 @@ impl LayerParams {
         check("wall_margin", m, m >= 0.0, "a finite number ≥ 0")
     }
 
-    /// The parameters as stored in a layer file's metadata: `depth=10 thickness=3 wall_margin=2`.
+    /// The parameters as stored in a layer file's metadata: `depth=10 thickness=3 wall_margin=2`, with
+    /// ` flat=true` appended for a flat layer.
     pub fn to_metadata(&self) -> String {
+        let flat = if self.flat { " flat=true" } else { "" };
         format!(
-            "depth={} thickness={} wall_margin={}",
+            "depth={} thickness={} wall_margin={}{flat}",
             self.depth, self.thickness, self.wall_margin
         )
     }
 
-    /// The default name of this layer definition, e.g. `D10_T3_M2`.
+    /// The default name of this layer definition, e.g. `D10_T3_M2` (`D10_T3_M2_flat` when flat).
     pub fn default_name(&self) -> String {
-        format!("D{}_T{}_M{}", self.depth, self.thickness, self.wall_margin)
+        let flat = if self.flat { "_flat" } else { "" };
+        format!("D{}_T{}_M{}{flat}", self.depth, self.thickness, self.wall_margin)
     }
 
     /// Parses [`LayerParams::to_metadata`]'s format; `None` when a key is missing or not a number.
@@ -67,8 +76,15 @@ impl LayerParams {
             depth: get("depth")?,
             thickness: get("thickness")?,
             wall_margin: get("wall_margin")?,
+            flat: text.split_whitespace().any(|kv| kv == "flat=true"),
         })
     }
+}
+
+/// Depths below the mean of the surface profile `profile_z`: the depths of the flat layer.
+pub fn flat_depths(profile_z: &[f64], zs: &[f64]) -> Vec<f64> {
+    let mean = profile_z.iter().sum::<f64>() / profile_z.len().max(1) as f64;
+    zs.iter().map(|z| mean - z).collect()
 }
 
 /// For each grain, whether it belongs to the layer, given its centre abscissa `xs[i]`, its depth below
@@ -203,13 +219,25 @@ mod tests {
     }
 
     #[test]
+    fn flat_depths_are_below_the_mean_surface() {
+        // A tilted profile from 9 to 11 (mean 10): a grain at z = 4 is 6 below it wherever it sits.
+        let d = flat_depths(&[9.0, 9.5, 10.0, 10.5, 11.0], &[4.0, 10.0, 12.0]);
+        assert_eq!(d, vec![6.0, 0.0, -2.0]);
+    }
+
+    #[test]
     fn metadata_round_trips() {
         let p = LayerParams {
             depth: 10.0,
             thickness: 15.0,
             wall_margin: 2.5,
+            flat: false,
         };
         assert_eq!(LayerParams::from_metadata(&p.to_metadata()), Some(p));
+        let flat = LayerParams { flat: true, ..p };
+        assert_eq!(LayerParams::from_metadata(&flat.to_metadata()), Some(flat));
+        assert_eq!(flat.default_name(), "D10_T15_M2.5_flat");
+        assert_eq!(p.default_name(), "D10_T15_M2.5");
         assert_eq!(
             LayerParams::from_metadata("depth=1 thickness=x wall_margin=2"),
             None

@@ -1,7 +1,5 @@
 //! Analysis stages: pure functions from tables to tables (surface, layer, Voronoi packing, stress).
 
-pub mod collapse;
-pub mod ensemble;
 pub mod layer;
 pub mod stages;
 pub mod stress;

@@ -4,16 +4,17 @@
 //! in the metadata).
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use rayon::prelude::*;
 
-use crate::analysis::layer::{LayerParams, layer_members};
+use crate::analysis::layer::{LayerParams, flat_depths, layer_members};
 use crate::analysis::stress::{Contact, force_moments, trace_xz};
 use crate::analysis::surface::{SurfaceParams, depths, roughness, surface};
 use crate::analysis::voronoi::{CellArea, cell_areas, phi_local};
 use crate::error::{Error, Result};
 use crate::io::parquet::{read_metadata, write_table};
+pub use crate::io::run_dir::find_runs;
 use crate::io::schema::{self, ColumnData, batch_from, col, dcol};
 use crate::io::table::Table;
 
@@ -89,8 +90,15 @@ pub fn surface_stage(configs: &Table, width: f64, p: &SurfaceParams) -> Result<(
     ))
 }
 
-/// The layer stage: members of the layer of analysis in every configuration.
-pub fn layer_stage(configs: &Table, surface_t: &Table, width: f64, p: &LayerParams) -> Result<Columns> {
+/// The layer stage: members of the layer of analysis in every configuration. A flat layer (`p.flat`)
+/// takes its depths from the mean of each configuration's surface profile (`profile`, required then).
+pub fn layer_stage(
+    configs: &Table,
+    surface_t: &Table,
+    profile: Option<&Table>,
+    width: f64,
+    p: &LayerParams,
+) -> Result<Columns> {
     let depth = surface_t.f64(dcol::DEPTH)?;
     if surface_t.len() != configs.len() {
         return Err(surface_t.error(&format!(
@@ -100,11 +108,29 @@ pub fn layer_stage(configs: &Table, surface_t: &Table, width: f64, p: &LayerPara
             configs.len()
         )));
     }
+    let profiles: HashMap<u32, std::ops::Range<usize>> = match (p.flat, profile) {
+        (false, _) => HashMap::new(),
+        (true, Some(t)) => t.groups(col::TAP)?.into_iter().collect(),
+        (true, None) => {
+            return Err(surface_t.error("a flat layer needs the surface profile (profile.parquet)"));
+        }
+    };
     let (mut tap, mut grain) = (Vec::new(), Vec::new());
     let mut row = 0;
     for c in configurations(configs)? {
-        let d = &depth[row..row + c.x.len()];
+        let local = &depth[row..row + c.x.len()];
         row += c.x.len();
+        let flat;
+        let d = match profile.filter(|_| p.flat) {
+            Some(t) => {
+                let r = profiles
+                    .get(&c.tap)
+                    .ok_or_else(|| t.error(&format!("no profile for tap {}", c.tap)))?;
+                flat = flat_depths(&t.f64(dcol::SURFACE_Z)?[r.clone()], c.z);
+                &flat[..]
+            }
+            None => local,
+        };
         let m = layer_members(c.x, d, width, p).map_err(|e| configs.error(&format!("tap {}: {e}", c.tap)))?;
         for (g, _) in m.iter().enumerate().filter(|(_, m)| **m) {
             tap.push(c.tap);
@@ -373,33 +399,6 @@ pub fn observables_stage(inp: &ObservablesInput) -> Result<Columns> {
     Ok(cols)
 }
 
-/// Complete run directories under `root` (a run directory itself, or a campaign tree), sorted.
-pub fn find_runs(root: &Path) -> Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        if d.join(schema::TAPS_FILE).is_file() {
-            out.push(d);
-            continue;
-        }
-        let entries = std::fs::read_dir(&d).map_err(|e| Error::io(&d, e))?;
-        for e in entries {
-            let p = e.map_err(|e| Error::io(&d, e))?.path();
-            if p.is_dir() {
-                stack.push(p);
-            }
-        }
-    }
-    if out.is_empty() {
-        return Err(Error::Format {
-            path: root.to_path_buf(),
-            what: "no complete run found (no taps.parquet; produce one with `tapas simulate`)".into(),
-        });
-    }
-    out.sort();
-    Ok(out)
-}
-
 /// Reads the run table `file` of `dir` with its schema; when missing, the error names the command that
 /// produces it.
 pub fn input(dir: &Path, file: &str) -> Result<Table> {
@@ -454,7 +453,7 @@ pub fn output(
 
 /// Cell width of the run in `dir` (from its run.toml).
 pub fn width_of(dir: &Path) -> Result<f64> {
-    Ok(crate::run::simulate::read_run_config(dir)?.model.width)
+    Ok(crate::io::run_dir::read_run_info(dir)?.width)
 }
 
 /// `tapas surface` on one run: surface.parquet and profile.parquet from configs.parquet.
@@ -487,8 +486,17 @@ pub fn surface_run(dir: &Path, p: &SurfaceParams) -> Result<()> {
 pub fn layer_run(dir: &Path, p: &LayerParams, name: &str) -> Result<()> {
     let configs = input(dir, schema::CONFIGS_FILE)?;
     let surf = input(dir, schema::SURFACE_FILE)?;
-    let cols = layer_stage(&configs, &surf, width_of(dir)?, p)?;
-    let inputs = [schema::CONFIGS_FILE, schema::SURFACE_FILE];
+    let profile = if p.flat {
+        Some(input(dir, schema::PROFILE_FILE)?)
+    } else {
+        None
+    };
+    let cols = layer_stage(&configs, &surf, profile.as_ref(), width_of(dir)?, p)?;
+    let inputs: &[&str] = if p.flat {
+        &[schema::CONFIGS_FILE, schema::SURFACE_FILE, schema::PROFILE_FILE]
+    } else {
+        &[schema::CONFIGS_FILE, schema::SURFACE_FILE]
+    };
     output(
         dir,
         &schema::layer_file(name),
@@ -496,7 +504,7 @@ pub fn layer_run(dir: &Path, p: &LayerParams, name: &str) -> Result<()> {
         cols,
         "layer",
         &p.to_metadata(),
-        &inputs,
+        inputs,
     )
 }
 

@@ -31,19 +31,6 @@ pub struct Contact {
     pub force_on_i: [f64; 3],
 }
 
-impl From<&crate::sim::engine::ContactRecord> for Contact {
-    /// A contact as the engine reports it (normal and tangential force summed).
-    fn from(c: &crate::sim::engine::ContactRecord) -> Self {
-        let f = c.normal + c.tangential;
-        Contact {
-            i: c.i,
-            j: c.j,
-            point: [c.point.x, c.point.y, c.point.z],
-            force_on_i: [f.x, f.y, f.z],
-        }
-    }
-}
-
 /// Σ of every grain: `positions[k]` is the centre of grain k, the output has one tensor per grain
 /// (zero for a grain without contacts), with `out[k][α][β]` = Σ_k^{αβ}.
 ///

@@ -2,6 +2,7 @@
 //! writing, merging and reading ([`parquet`]).
 
 pub mod parquet;
+pub mod run_dir;
 pub mod schema;
 pub mod table;
 

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use arrow::array::{Array, BooleanArray, Float64Array, Int64Array, RecordBatch, UInt32Array};
+use arrow::array::{Array, BooleanArray, Float64Array, Int64Array, RecordBatch, UInt32Array, UInt64Array};
 use arrow::compute::concat_batches;
 use arrow::datatypes::SchemaRef;
 
@@ -87,6 +87,10 @@ impl Table {
     /// A UInt32 column.
     pub fn u32(&self, name: &str) -> Result<&[u32]> {
         Ok(self.column::<UInt32Array>(name)?.values())
+    }
+    /// A UInt64 column.
+    pub fn u64(&self, name: &str) -> Result<&[u64]> {
+        Ok(self.column::<UInt64Array>(name)?.values())
     }
     /// A Boolean column (copied out of its bitmap).
     pub fn bools(&self, name: &str) -> Result<Vec<bool>> {

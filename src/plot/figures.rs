@@ -7,21 +7,25 @@
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
-use super::data::{ConfigPicture, EnsembleRow, Stat};
+use super::data::ConfigPicture;
+use super::paper;
 use super::picture::Picture;
 use super::render::{Grid, Panel, Pt, Series, SeriesStyle, style_for, write_svg_png};
+use crate::ensemble::rows::{EnsembleRow, Stat};
 use crate::error::{Error, Result};
 
 /// Axis descriptions, in reduced units (d, m, g).
-const GAMMA: &str = "Γ";
-const PHI: &str = "φ";
-const MTR: &str = "−Tr Σ (m g d)";
-const DPHI: &str = "Δφ";
-const DPHI_NA: &str = "Δφ √N_a";
-const DTR: &str = "ΔTr Σ (m g d)";
-const DTR_NA: &str = "ΔTr Σ √N_a (m g d)";
+pub(crate) const GAMMA: &str = "Γ";
+pub(crate) const PHI: &str = "φ";
+pub(crate) const MTR: &str = "−Tr Σ (m g d)";
+pub(crate) const DPHI: &str = "Δφ";
+pub(crate) const DPHI_NA: &str = "Δφ √N_a";
+pub(crate) const DTR: &str = "ΔTr Σ (m g d)";
+pub(crate) const DTR_NA: &str = "ΔTr Σ √N_a (m g d)";
+pub(crate) const EPS1: &str = "measured ε = h_max/h_0";
+/// ε of Eq. 2 with h₀ = h, as the paper reads it.
+#[cfg(test)]
 const EPS2: &str = "ε = 1 + (Aω)²/(2gh)";
-const EPS1: &str = "measured ε = h_max/h_0";
 
 /// Registers the embedded DejaVu Sans font with plotters once (idempotent; call before drawing).
 ///
@@ -39,18 +43,30 @@ pub fn register_fonts() {
     });
 }
 
+/// The layers the figures are drawn from, and the width of Fig. 8.
+#[derive(Debug, Clone, Copy)]
+pub struct FigureLayers<'a> {
+    /// Layer of the means (the paper: D10_T3); Figs. 3, 4 and 8.
+    pub means: &'a str,
+    /// Layer of the fluctuations (the paper: D10_T15); Figs. 5, 6 and 7, as the paper's.
+    pub fluct: &'a str,
+    /// Width of Fig. 8; default: the widest with two heights or more (else the widest).
+    pub fig8_width: Option<f64>,
+}
+
 /// Writes all ensemble figures into `out_dir` (created if missing), each as `<name>.svg` and
-/// `<name>.png`: `fig3_phi_gamma`, `fig4_tr_gamma`, `fig5_fluctuations`, `fig6_tr_phi`, `fig7_phase`,
-/// `fig8_epsilon`.
+/// `<name>.png`: `fig1_systems`, `fig3_phi_gamma`, `fig4_tr_gamma`, `fig5_fluctuations`, `fig6_tr_phi`,
+/// `fig7_phase`, `fig8_epsilon`, `fig8_epsilon_readings`.
 ///
-/// `means` is the ensemble of the thin layer (φ, Tr Σ); `fluct` the ensemble of the thick layer used for
-/// fluctuations (may be the same slice). Every figure plots −Tr Σ (Tr Σ is negative under compression).
-/// Each system (L, h) keeps one colour and marker in all figures; points are joined in ramp order and
-/// non-finite values are skipped. Panels per h and per L are drawn only when there is more than one
-/// distinct h (resp. L), since otherwise they repeat panel (a). Returns the paths written, sorted.
+/// `means` is the ensemble of the thin layer (φ, Tr Σ; Figs. 3, 4, 8); `fluct` the ensemble of the thick
+/// layer (Figs. 5–7, as the paper's; may be the same slice). Each figure names its layer in its title.
+/// Every figure plots −Tr Σ (Tr Σ is negative under compression). Each system (L, h) keeps one colour and
+/// marker in all figures; points are joined in ramp order and non-finite values are skipped. Returns the
+/// paths written, sorted.
 pub fn ensemble_figures(
     means: &[EnsembleRow],
     fluct: &[EnsembleRow],
+    layers: &FigureLayers,
     out_dir: &Path,
 ) -> Result<Vec<PathBuf>> {
     if means.is_empty() && fluct.is_empty() {
@@ -61,21 +77,43 @@ pub fn ensemble_figures(
     }
     register_fonts();
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
-    let systems = Systems::new(means.iter().chain(fluct));
-    let figures = [
-        ("fig3_phi_gamma", fig3(&systems, means)),
-        ("fig4_tr_gamma", fig4(&systems, means)),
-        ("fig5_fluctuations", fig5(&systems, fluct)),
-        ("fig6_tr_phi", fig6(&systems, means)),
-        ("fig7_phase", fig7(&systems, means, fluct)),
-        ("fig8_epsilon", fig8(&systems, means)),
-    ];
     let mut written = vec![];
-    for (name, grid) in &figures {
+    for (name, grid) in &grids(means, fluct, layers) {
         written.extend(write_svg_png(grid, out_dir, name)?);
     }
     written.sort();
     Ok(written)
+}
+
+/// The ensemble figures as drawings, by file stem (what [`ensemble_figures`] writes).
+pub(crate) fn grids(
+    means: &[EnsembleRow],
+    fluct: &[EnsembleRow],
+    layers: &FigureLayers,
+) -> Vec<(&'static str, Grid)> {
+    let systems = Systems::new(means.iter().chain(fluct));
+    let width = layers
+        .fig8_width
+        .or_else(|| paper::fig8_default_width(means))
+        .or_else(|| systems.distinct(|s| s.0).last().copied())
+        .unwrap_or(f64::NAN);
+    [
+        ("fig1_systems", paper::fig1(&systems, means)),
+        (
+            "fig3_phi_gamma",
+            fig3(&systems, means).titled(paper::layer_title("Fig. 3", layers.means)),
+        ),
+        (
+            "fig4_tr_gamma",
+            fig4(&systems, means).titled(paper::layer_title("Fig. 4", layers.means)),
+        ),
+        ("fig5_fluctuations", paper::fig5(&systems, fluct, layers.fluct)),
+        ("fig6_tr_phi", paper::fig6(&systems, fluct, layers.fluct)),
+        ("fig7_phase", paper::fig7(&systems, fluct, layers.fluct)),
+        ("fig8_epsilon", paper::fig8(&systems, means, width, layers.means)),
+        ("fig8_epsilon_readings", paper::eps_readings(&systems, means)),
+    ]
+    .into()
 }
 
 /// Writes the configuration picture (paper Fig. 2 analogue) as `<name>.svg` and `<name>.png`: grains as
@@ -92,12 +130,12 @@ pub fn configuration_figure(pic: &ConfigPicture, out_dir: &Path, name: &str) -> 
 }
 
 /// Whether two system dimensions are the same (they come from a table, possibly recomputed as N / L).
-fn same(a: f64, b: f64) -> bool {
+pub(crate) fn same(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0)
 }
 
 /// A dimension in a label: integers without decimals, otherwise one decimal ("13.3").
-fn fmt_dim(v: f64) -> String {
+pub(crate) fn fmt_dim(v: f64) -> String {
     if (v - v.round()).abs() < 1e-9 {
         format!("{}", v.round())
     } else {
@@ -106,12 +144,12 @@ fn fmt_dim(v: f64) -> String {
 }
 
 /// The distinct systems (L, h), sorted by h then L; the index gives each system its style everywhere.
-struct Systems {
-    list: Vec<(f64, f64)>,
+pub(crate) struct Systems {
+    pub(crate) list: Vec<(f64, f64)>,
 }
 
 impl Systems {
-    fn new<'a>(rows: impl Iterator<Item = &'a EnsembleRow>) -> Self {
+    pub(crate) fn new<'a>(rows: impl Iterator<Item = &'a EnsembleRow>) -> Self {
         let mut list: Vec<(f64, f64)> = vec![];
         for r in rows {
             if r.width.is_finite()
@@ -125,12 +163,12 @@ impl Systems {
         Systems { list }
     }
 
-    fn style(&self, i: usize) -> SeriesStyle {
+    pub(crate) fn style(&self, i: usize) -> SeriesStyle {
         style_for(i)
     }
 
     /// Distinct values of one dimension, sorted.
-    fn distinct(&self, dim: impl Fn(&(f64, f64)) -> f64) -> Vec<f64> {
+    pub(crate) fn distinct(&self, dim: impl Fn(&(f64, f64)) -> f64) -> Vec<f64> {
         let mut v: Vec<f64> = vec![];
         for s in &self.list {
             let x = dim(s);
@@ -143,7 +181,7 @@ impl Systems {
     }
 
     /// One series per system accepted by `keep`, from the items of that system in ramp order.
-    fn series<T>(
+    pub(crate) fn series<T>(
         &self,
         items: &[T],
         row: impl Fn(&T) -> &EnsembleRow,
@@ -179,12 +217,12 @@ impl Systems {
 }
 
 /// The row of a row (for [`Systems::series`] over plain rows).
-fn itself(r: &EnsembleRow) -> &EnsembleRow {
+pub(crate) fn itself(r: &EnsembleRow) -> &EnsembleRow {
     r
 }
 
 /// A point from two statistics (error bars in both directions).
-fn pt(x: Stat, y: Stat) -> Pt {
+pub(crate) fn pt(x: Stat, y: Stat) -> Pt {
     Pt {
         x: x.mean,
         y: y.mean,
@@ -194,7 +232,7 @@ fn pt(x: Stat, y: Stat) -> Pt {
 }
 
 /// A point at an exact abscissa.
-fn pt_at(x: f64, y: Stat) -> Pt {
+pub(crate) fn pt_at(x: f64, y: Stat) -> Pt {
     Pt {
         x,
         y: y.mean,
@@ -204,7 +242,7 @@ fn pt_at(x: f64, y: Stat) -> Pt {
 }
 
 /// −Tr Σ with the same error bar.
-fn neg(s: Stat) -> Stat {
+pub(crate) fn neg(s: Stat) -> Stat {
     Stat {
         mean: -s.mean,
         err: s.err,
@@ -212,7 +250,7 @@ fn neg(s: Stat) -> Stat {
 }
 
 /// Panel letter: (a), (b), …
-fn letter(i: usize) -> String {
+pub(crate) fn letter(i: usize) -> String {
     match u8::try_from(i).ok().filter(|&i| i < 26) {
         Some(i) => format!("({})", (b'a' + i) as char),
         None => format!("({})", i + 1),
@@ -279,119 +317,6 @@ fn fig4(sys: &Systems, rows: &[EnsembleRow]) -> Grid {
     }))
 }
 
-/// A panel over one row set.
-fn panel(
-    sys: &Systems,
-    rows: &[EnsembleRow],
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    f: impl Fn(&EnsembleRow) -> Pt,
-) -> Panel {
-    Panel {
-        title: title.into(),
-        x_label: x_label.into(),
-        y_label: y_label.into(),
-        series: sys.series(rows, itself, f, |_, _| true),
-    }
-}
-
-/// Fig. 5: fluctuations of φ and Tr Σ, raw and scaled by √N_a, against the means of the thick layer.
-fn fig5(sys: &Systems, fluct: &[EnsembleRow]) -> Grid {
-    Grid::with_cols(
-        vec![
-            panel(sys, fluct, "(a) Δφ vs φ", PHI, DPHI, |r| pt(r.phi, r.dphi)),
-            panel(sys, fluct, "(b) Δφ √N_a vs φ", PHI, DPHI_NA, |r| {
-                pt(r.phi, r.dphi_sqrt_na)
-            }),
-            panel(sys, fluct, "(c) ΔTr Σ vs −Tr Σ", MTR, DTR, |r| {
-                pt(neg(r.tr), r.dtr)
-            }),
-            panel(sys, fluct, "(d) ΔTr Σ √N_a vs −Tr Σ", MTR, DTR_NA, |r| {
-                pt(neg(r.tr), r.dtr_sqrt_na)
-            }),
-        ],
-        2,
-    )
-}
-
-/// Fig. 6: −Tr Σ vs φ.
-fn fig6(sys: &Systems, means: &[EnsembleRow]) -> Grid {
-    Grid::with_cols(
-        vec![panel(sys, means, "−Tr Σ vs φ", PHI, MTR, |r| {
-            pt(r.phi, neg(r.tr))
-        })],
-        1,
-    )
-}
-
-/// Fig. 7: the phase diagram; means from the thin layer, fluctuations from the thick layer of the same
-/// system at the same ramp position (rows without a partner are left out of panels b and c).
-fn fig7(sys: &Systems, means: &[EnsembleRow], fluct: &[EnsembleRow]) -> Grid {
-    let pairs: Vec<(&EnsembleRow, &EnsembleRow)> = means
-        .iter()
-        .filter_map(|m| {
-            fluct
-                .iter()
-                .find(|f| {
-                    same(f.width, m.width) && same(f.height, m.height) && f.gamma_index == m.gamma_index
-                })
-                .map(|f| (m, f))
-        })
-        .collect();
-    let pair_panel = |title: &str, x: &str, y: &str, f: fn(&(&EnsembleRow, &EnsembleRow)) -> Pt| Panel {
-        title: title.into(),
-        x_label: x.into(),
-        y_label: y.into(),
-        series: sys.series(&pairs, |p| p.0, f, |_, _| true),
-    };
-    Grid::with_cols(
-        vec![
-            panel(sys, means, "(a) φ vs −Tr Σ", MTR, PHI, |r| {
-                pt(neg(r.tr), r.phi)
-            }),
-            pair_panel("(b) φ vs Δφ √N_a", DPHI_NA, PHI, |(m, f)| {
-                pt(f.dphi_sqrt_na, m.phi)
-            }),
-            pair_panel("(c) ΔTr Σ √N_a vs −Tr Σ", MTR, DTR_NA, |(m, f)| {
-                pt(neg(m.tr), f.dtr_sqrt_na)
-            }),
-        ],
-        3,
-    )
-}
-
-/// Fig. 8: φ and −Tr Σ against ε of Eq. 2 (top row), against Γ as in the paper's insets (middle row),
-/// and against the measured ε of Eq. 1 (bottom row).
-fn fig8(sys: &Systems, means: &[EnsembleRow]) -> Grid {
-    Grid::with_cols(
-        vec![
-            panel(sys, means, "(a) φ vs ε (Eq. 2)", EPS2, PHI, |r| {
-                pt_at(r.eps_eq2, r.phi)
-            }),
-            panel(sys, means, "(b) −Tr Σ vs ε (Eq. 2)", EPS2, MTR, |r| {
-                pt_at(r.eps_eq2, neg(r.tr))
-            }),
-            panel(sys, means, "(c) φ vs Γ", GAMMA, PHI, |r| pt_at(r.gamma, r.phi)),
-            panel(sys, means, "(d) −Tr Σ vs Γ", GAMMA, MTR, |r| {
-                pt_at(r.gamma, neg(r.tr))
-            }),
-            panel(sys, means, "(e) φ vs measured ε (Eq. 1)", EPS1, PHI, |r| {
-                pt(r.eps_measured, r.phi)
-            }),
-            panel(
-                sys,
-                means,
-                "(f) −Tr Σ vs measured ε (Eq. 1)",
-                EPS1,
-                MTR,
-                |r| pt(r.eps_measured, neg(r.tr)),
-            ),
-        ],
-        2,
-    )
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -443,6 +368,7 @@ mod tests {
                         dtr_sqrt_na: stat((0.4 + 0.02 * gamma) * n_a.sqrt(), 0.3),
                         eps_eq2: 1.0 + (amplitude * omega).powi(2) / (2.0 * h),
                         eps_measured: stat(1.0 + 0.8 * (amplitude * omega).powi(2) / (2.0 * h), 0.01),
+                        zcm: stat(0.48 * h, 0.01),
                     });
                 }
             }
@@ -450,25 +376,37 @@ mod tests {
         out
     }
 
-    const NAMES: [&str; 6] = [
+    const LAYERS: FigureLayers = FigureLayers {
+        means: "D10_T3_M2",
+        fluct: "D10_T15_M2",
+        fig8_width: None,
+    };
+
+    const NAMES: [&str; 8] = [
+        "fig1_systems",
         "fig3_phi_gamma",
         "fig4_tr_gamma",
         "fig5_fluctuations",
         "fig6_tr_phi",
         "fig7_phase",
         "fig8_epsilon",
+        "fig8_epsilon_readings",
     ];
 
-    /// Expected image sizes: 5 panels → 3 × 2 grid, fig5 2 × 2, fig6 one 1600×1200 panel, fig7 3 × 1,
-    /// fig8 2 × 3, grid panels 1200×900.
+    /// Expected image sizes (grid panels 1200×900, an 80 px title band on titled figures): Figs. 3–4 five
+    /// panels in 3 × 2; Fig. 5 all systems plus four groups (h = 15, 30; L = 13.3, 26.6) for each of φ and
+    /// Tr Σ, 5 × 2; Fig. 6 all and per h, 3 × 1; Fig. 7 3 × 1; Fig. 8 eight panels in 2 × 4; the ε readings
+    /// 2 × 1; Fig. 1 one untitled 1600×1200 panel.
     fn expected_size(name: &str) -> (u32, u32) {
         let (w, h) = GRID_PANEL;
+        let band = 80;
         match name {
-            "fig3_phi_gamma" | "fig4_tr_gamma" => (3 * w, 2 * h),
-            "fig5_fluctuations" => (2 * w, 2 * h),
-            "fig6_tr_phi" => (1600, 1200),
-            "fig7_phase" => (3 * w, h),
-            "fig8_epsilon" => (2 * w, 3 * h),
+            "fig1_systems" => (1600, 1200),
+            "fig3_phi_gamma" | "fig4_tr_gamma" => (3 * w, 2 * h + band),
+            "fig5_fluctuations" => (5 * w, 2 * h + band),
+            "fig6_tr_phi" | "fig7_phase" => (3 * w, h + band),
+            "fig8_epsilon" => (2 * w, 4 * h + band),
+            "fig8_epsilon_readings" => (2 * w, h + band),
             _ => unreachable!(),
         }
     }
@@ -501,6 +439,8 @@ mod tests {
             "fig5_fluctuations" => DPHI_NA,
             "fig6_tr_phi" | "fig7_phase" => PHI,
             "fig8_epsilon" => EPS2,
+            "fig1_systems" => "h (d)",
+            "fig8_epsilon_readings" => EPS1,
             _ => unreachable!(),
         }
     }
@@ -532,10 +472,81 @@ mod tests {
     }
 
     #[test]
+    fn figures_5_to_7_read_the_fluctuation_layer_and_3_4_8_the_means() {
+        let means = rows();
+        // The fluctuation layer: every φ shifted by +0.05 and every Tr Σ by −3, so each figure's data
+        // tells which layer it was drawn from.
+        let fluct: Vec<EnsembleRow> = means
+            .iter()
+            .map(|r| EnsembleRow {
+                phi: stat(r.phi.mean + 0.05, r.phi.err),
+                tr: stat(r.tr.mean - 3.0, r.tr.err),
+                ..r.clone()
+            })
+            .collect();
+        let g = grids(&means, &fluct, &LAYERS);
+        let fig = |name: &str| &g.iter().find(|(n, _)| *n == name).unwrap().1;
+        let xs = |grid: &Grid, p: usize| -> Vec<f64> {
+            grid.panels[p]
+                .series
+                .iter()
+                .flat_map(|s| s.points.iter().map(|q| q.x))
+                .collect()
+        };
+        let ys = |grid: &Grid, p: usize| -> Vec<f64> {
+            grid.panels[p]
+                .series
+                .iter()
+                .flat_map(|s| s.points.iter().map(|q| q.y))
+                .collect()
+        };
+        let has = |v: &[f64], want: f64| v.iter().any(|&x| (x - want).abs() < 1e-12);
+        let (m0, f0) = (&means[0], &fluct[0]);
+        // Fig. 6: x = φ of the fluctuation layer; Fig. 7 (a): y = φ, x = −Tr Σ of that layer.
+        assert!(
+            has(&xs(fig("fig6_tr_phi"), 0), f0.phi.mean) && !has(&xs(fig("fig6_tr_phi"), 0), m0.phi.mean)
+        );
+        assert!(has(&ys(fig("fig7_phase"), 0), f0.phi.mean) && has(&xs(fig("fig7_phase"), 0), -f0.tr.mean));
+        // Fig. 5 (a): Δφ against φ of the fluctuation layer.
+        assert!(has(&xs(fig("fig5_fluctuations"), 0), f0.phi.mean));
+        // Figs. 3 and 8 (a): φ of the means.
+        assert!(
+            has(&ys(fig("fig3_phi_gamma"), 0), m0.phi.mean)
+                && !has(&ys(fig("fig3_phi_gamma"), 0), f0.phi.mean)
+        );
+        assert!(has(
+            &ys(fig("fig8_epsilon"), 0),
+            means.iter().find(|r| r.width == 26.6).unwrap().phi.mean
+        ));
+        // Each figure says its layer.
+        assert!(
+            fig("fig6_tr_phi")
+                .title
+                .as_deref()
+                .unwrap()
+                .contains("D10_T15_M2")
+        );
+        assert!(
+            fig("fig3_phi_gamma")
+                .title
+                .as_deref()
+                .unwrap()
+                .contains("D10_T3_M2")
+        );
+        // Fig. 8 shows one width only: the widest with two heights (26.6 here).
+        assert!(
+            fig("fig8_epsilon").panels[0]
+                .series
+                .iter()
+                .all(|s| s.label.starts_with("L = 26.6"))
+        );
+    }
+
+    #[test]
     fn ensemble_figures_write_every_file_with_labels_and_sizes() {
         let dir = tmp_dir("all");
         let rows = rows();
-        let paths = ensemble_figures(&rows, &rows, &dir).unwrap();
+        let paths = ensemble_figures(&rows, &rows, &LAYERS, &dir).unwrap();
         let mut expected: Vec<PathBuf> = NAMES
             .iter()
             .flat_map(|n| [dir.join(format!("{n}.svg")), dir.join(format!("{n}.png"))])
@@ -559,14 +570,21 @@ mod tests {
                 "L = 13.3, h = 30",
                 "L = 26.6, h = 30",
             ] {
+                // Fig. 8 shows one width (the widest with two heights, 26.6).
+                if name == "fig8_epsilon" && label.starts_with("L = 13.3") {
+                    assert!(!svg.contains(label), "{name}: legend {label}");
+                    continue;
+                }
                 assert!(svg.contains(label), "{name}: legend {label}");
             }
             let png = std::fs::read(dir.join(format!("{name}.png"))).unwrap();
             let size = expected_size(name);
             assert_eq!(png_size(&png), size, "{name}: PNG size");
             let blank = blank_png_len(&dir, size);
+            // Fig. 1 holds one marker per system: less ink than the curves of the others.
+            let factor = if name == "fig1_systems" { 2 } else { 3 };
             assert!(
-                png.len() as u64 > 3 * blank,
+                png.len() as u64 > factor * blank,
                 "{name}: PNG {} B vs blank {blank} B",
                 png.len()
             );
@@ -656,7 +674,7 @@ mod tests {
         for r in rows.iter_mut().filter(|r| r.width == 26.6 && r.height == 30.0) {
             r.phi = stat(f64::NAN, f64::NAN);
         }
-        ensemble_figures(&rows, &rows, &dir).unwrap();
+        ensemble_figures(&rows, &rows, &LAYERS, &dir).unwrap();
         for name in NAMES {
             let svg = std::fs::read_to_string(dir.join(format!("{name}.svg"))).unwrap();
             assert_svg_ok(&svg, name);
@@ -674,7 +692,7 @@ mod tests {
     fn single_point_and_all_nan_panels_still_draw() {
         let dir = tmp_dir("single");
         let one = vec![rows().remove(0)];
-        ensemble_figures(&one, &one, &dir).unwrap();
+        ensemble_figures(&one, &one, &LAYERS, &dir).unwrap();
         let fig3 = std::fs::read_to_string(dir.join("fig3_phi_gamma.svg")).unwrap();
         assert_svg_ok(&fig3, "fig3_phi_gamma");
         // One system: only panel (a), no repeated per-h / per-L panels.
@@ -683,7 +701,7 @@ mod tests {
         for r in &mut nan {
             r.phi.mean = f64::NAN;
         }
-        ensemble_figures(&nan, &nan, &dir).unwrap();
+        ensemble_figures(&nan, &nan, &LAYERS, &dir).unwrap();
         let fig3 = std::fs::read_to_string(dir.join("fig3_phi_gamma.svg")).unwrap();
         assert!(fig3.contains("no data") && !fig3.contains("NaN"));
         std::fs::remove_dir_all(&dir).unwrap();
@@ -692,7 +710,7 @@ mod tests {
     #[test]
     fn empty_input_is_an_error_naming_the_directory() {
         let dir = tmp_dir("empty");
-        match ensemble_figures(&[], &[], &dir) {
+        match ensemble_figures(&[], &[], &LAYERS, &dir) {
             Err(Error::Format { path, what }) => {
                 assert_eq!(path, dir);
                 assert!(what.contains("nothing to plot"), "{what}");

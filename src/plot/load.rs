@@ -3,14 +3,15 @@
 
 use std::path::Path;
 
-use crate::analysis::ensemble::ensemble_rows;
 use crate::analysis::layer::LayerParams;
 use crate::analysis::stages::input;
+use crate::ensemble::rows::EnsembleRow;
+use crate::ensemble::statistics::ensemble_rows;
 use crate::error::{Error, Result};
 use crate::io::parquet::read_metadata;
 use crate::io::schema::{self, ColumnData, col, dcol};
 use crate::io::table::Table;
-use crate::plot::data::{ConfigPicture, EnsembleRow};
+use crate::plot::data::ConfigPicture;
 
 /// Reads an ensemble table written by `tapas ensemble`.
 pub fn read_ensemble(path: &Path) -> Result<Vec<EnsembleRow>> {
@@ -78,7 +79,7 @@ pub fn config_picture(dir: &Path, layer: &str, tap: Option<u32>) -> Result<Confi
         .find(|(t, _)| *t == tap)
         .map(|(_, r)| r)
         .ok_or_else(|| profile.error(&format!("no profile for tap {tap}")))?;
-    let cfg = crate::run::simulate::read_run_config(dir)?;
+    let cfg = crate::io::run_dir::read_run_info(dir)?;
     let trow = taps.u32(col::TAP)?.iter().position(|&t| t == tap);
     let gamma = trow.map(|k| taps.f64(col::GAMMA).map(|g| g[k])).transpose()?;
     let system = dir
@@ -99,7 +100,7 @@ pub fn config_picture(dir: &Path, layer: &str, tap: Option<u32>) -> Result<Confi
             params.depth,
             params.thickness
         ),
-        width: cfg.model.width,
+        width: cfg.width,
         x: x[rows.clone()].to_vec(),
         z: z[rows].to_vec(),
         in_layer,

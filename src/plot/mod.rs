@@ -1,7 +1,10 @@
-//! Figures (SVG and PNG, plotters): analogues of the paper's Figs. 2–8 from the ensemble table.
+//! Figures (SVG and PNG, plotters): the paper's Figs. 1–8 from the ensemble tables, and the figures of the
+//! findings; sinks of the data flow (they read what `ensemble` produces).
 
 pub mod data;
 pub mod figures;
+pub mod findings;
 pub mod load;
+mod paper;
 mod picture;
 mod render;

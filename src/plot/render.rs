@@ -32,6 +32,8 @@ pub(crate) const SINGLE_PANEL: (u32, u32) = (1600, 1200);
 
 /// Requested number of tick labels per axis (plotters picks "nice" values up to this many).
 const TICKS: usize = 6;
+/// Height of a grid's title band (px).
+const TITLE_BAND: u32 = 80;
 /// Height of the x label area: tick labels plus the axis description (px).
 pub(crate) const X_LABEL_AREA: u32 = TICK_PX + AXIS_PX + 45;
 /// Chart margin on every side (px).
@@ -190,6 +192,8 @@ pub(crate) struct Grid {
     pub panels: Vec<Panel>,
     /// Columns of the grid.
     pub cols: usize,
+    /// A line above the panels (what the figure is, which layer it reads).
+    pub title: Option<String>,
 }
 
 impl Grid {
@@ -202,14 +206,24 @@ impl Grid {
         } else {
             (n as f64).sqrt().ceil() as usize
         };
-        Grid { panels, cols }
+        Grid {
+            panels,
+            cols,
+            title: None,
+        }
     }
     /// A grid with a fixed number of columns.
     pub fn with_cols(panels: Vec<Panel>, cols: usize) -> Self {
         Grid {
             panels,
             cols: cols.max(1),
+            title: None,
         }
+    }
+    /// The grid with a title line above its panels.
+    pub fn titled(mut self, title: String) -> Self {
+        self.title = Some(title);
+        self
     }
     fn rows(&self) -> usize {
         self.panels.len().max(1).div_ceil(self.cols)
@@ -226,11 +240,24 @@ impl Grid {
 impl Drawing for Grid {
     fn size(&self) -> (u32, u32) {
         let (w, h) = self.panel_size();
-        (w * self.cols as u32, h * self.rows() as u32)
+        let band = if self.title.is_some() { TITLE_BAND } else { 0 };
+        (w * self.cols as u32, h * self.rows() as u32 + band)
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
         root.fill(&WHITE).map_err(|e| e.to_string())?;
-        let cells = root.split_evenly((self.rows(), self.cols));
+        let body = match &self.title {
+            Some(t) => {
+                let (top, body) = root.split_vertically(TITLE_BAND);
+                let (w, _) = top.dim_in_pixel();
+                let style = TextStyle::from((FONT, TITLE_PX + 6).into_font())
+                    .pos(Pos::new(HPos::Center, VPos::Center));
+                top.draw_text(t, &style, (w as i32 / 2, TITLE_BAND as i32 / 2))
+                    .map_err(|e| e.to_string())?;
+                body
+            }
+            None => root.clone(),
+        };
+        let cells = body.split_evenly((self.rows(), self.cols));
         for (panel, cell) in self.panels.iter().zip(cells.iter()) {
             draw_panel(cell, panel)?;
         }
@@ -673,7 +700,7 @@ pub(crate) fn write_svg_png<F: Drawing>(fig: &F, out_dir: &Path, name: &str) -> 
             .and_then(|()| root.present().map_err(|e| e.to_string()));
         drawn.map_err(|what| format_err(&svg_path, what))?;
     }
-    crate::run::atomic_write(&svg_path, svg.as_bytes())?;
+    crate::io::run_dir::atomic_write(&svg_path, svg.as_bytes())?;
 
     // The bitmap encoder picks the format from the extension, so the temporary keeps `.png` last.
     let png_path = out_dir.join(format!("{name}.png"));

@@ -18,6 +18,10 @@ pub struct System {
     pub width: f64,
     /// Nominal height h = int(N/L).
     pub height: u32,
+    /// Realizations of this system, when it is not the campaign's `realizations` (cheap systems can
+    /// afford more).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub realizations: Option<u32>,
 }
 
 impl System {
@@ -80,20 +84,28 @@ impl CampaignConfig {
                 allowed: "at least one".into(),
             });
         }
-        if c.realizations == 0 {
-            return Err(Error::Parameter {
-                name: "realizations".into(),
-                value: "0".into(),
-                allowed: ">= 1".into(),
-            });
-        }
-        // A campaign is days of CPU: bound it before anything is built per realization.
-        if c.realizations > MAX_REALIZATIONS {
-            return Err(Error::Parameter {
-                name: "realizations".into(),
-                value: c.realizations.to_string(),
-                allowed: format!("1 ..= {MAX_REALIZATIONS}"),
-            });
+        let counts = std::iter::once(("realizations".to_string(), c.realizations)).chain(
+            c.systems
+                .iter()
+                .enumerate()
+                .filter_map(|(k, s)| s.realizations.map(|r| (format!("systems[{k}].realizations"), r))),
+        );
+        for (name, r) in counts {
+            if r == 0 {
+                return Err(Error::Parameter {
+                    name,
+                    value: "0".into(),
+                    allowed: ">= 1".into(),
+                });
+            }
+            // A campaign is days of CPU: bound it before anything is built per realization.
+            if r > MAX_REALIZATIONS {
+                return Err(Error::Parameter {
+                    name,
+                    value: r.to_string(),
+                    allowed: format!("1 ..= {MAX_REALIZATIONS}"),
+                });
+            }
         }
         for (k, s) in c.systems.iter().enumerate() {
             if let Some(j) = c.systems[..k]
@@ -126,7 +138,7 @@ impl CampaignConfig {
     pub fn jobs(&self, root: &Path) -> Vec<Job> {
         let mut out = Vec::new();
         for s in &self.systems {
-            for r in 0..self.realizations {
+            for r in 0..s.realizations.unwrap_or(self.realizations) {
                 out.push(self.job(s, r, root));
             }
         }
@@ -219,6 +231,27 @@ fn run_job(job: &Job, report: &(dyn Fn(&Path, &Progress) + Sync)) -> Result<JobO
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_system_may_have_its_own_realization_count() {
+        let c = CampaignConfig::from_toml(
+            "realizations = 2\n[[systems]]\nwidth = 13.3\nheight = 10\nrealizations = 4\n[[systems]]\nwidth = 27.3\nheight = 10\n",
+            "c.toml",
+        )
+        .unwrap();
+        let jobs = c.jobs(Path::new("t"));
+        let count = |w: &str| {
+            jobs.iter()
+                .filter(|j| j.dir.to_string_lossy().contains(w))
+                .count()
+        };
+        assert_eq!((count("L=13.3"), count("L=27.3")), (4, 2));
+        let bad = CampaignConfig::from_toml(
+            "realizations = 2\n[[systems]]\nwidth = 13.3\nheight = 10\nrealizations = 0\n",
+            "c.toml",
+        );
+        assert!(bad.unwrap_err().to_string().contains("systems[0].realizations"));
+    }
 
     #[test]
     fn expands_sizes_and_realizations_into_hive_paths() {

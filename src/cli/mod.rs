@@ -7,14 +7,16 @@ use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand};
 
-use crate::analysis::collapse::{CollapseRow, collapse};
-use crate::analysis::ensemble::{EnsembleParams, ensemble};
+mod report;
+
 use crate::analysis::layer::LayerParams;
 use crate::analysis::stages::{find_runs, layer_run, observables_run, stress_run, surface_run, voronoi_run};
 use crate::analysis::surface::SurfaceParams;
-use crate::bench;
+use crate::ensemble::collapse::{CollapseRow, collapse};
+use crate::ensemble::statistics::{EnsembleParams, ensemble};
 use crate::io::parquet::write_table;
 use crate::io::schema;
+use crate::perf::bench;
 use crate::plot::figures;
 use crate::plot::load::{config_picture, read_ensemble};
 use crate::run::campaign::{CampaignConfig, run_campaign};
@@ -63,8 +65,11 @@ pub enum Command {
     /// Campaign statistics: realization and ensemble averages, √N_a-scaled fluctuations, ε, collapse
     /// metric (realizations_NAME, ensemble_NAME, collapse_NAME .parquet at the tree's root).
     Ensemble(EnsembleArgs),
-    /// Figures (SVG and PNG) from the ensemble tables: the paper's Figs. 2–8.
+    /// Figures (SVG and PNG) from the ensemble tables: the paper's Figs. 1–8.
     Plot(PlotArgs),
+    /// The paper's findings measured on a campaign, each with its error and a verdict: report.md and a
+    /// self-contained report.html (figures embedded) next to the figures.
+    Report(report::ReportArgs),
 }
 
 /// Flags of `tapas ensemble`.
@@ -97,6 +102,9 @@ pub struct PlotArgs {
     /// Output directory (default: PATH/figures).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Width of Fig. 8 (default: the widest with two heights or more).
+    #[arg(long)]
+    pub width: Option<f64>,
 }
 
 /// A run directory or a campaign tree (every complete run below it is processed).
@@ -136,6 +144,10 @@ pub struct LayerArgs {
     /// Minimum distance of a layer grain's centre from the side walls [d].
     #[arg(long, default_value_t = 2.0)]
     pub wall_margin: f64,
+    /// A horizontal band: depth below the configuration's mean surface height, not the local surface
+    /// (the paper's Sec. III D comparison; default name D…_T…_M…_flat; needs profile.parquet).
+    #[arg(long)]
+    pub flat: bool,
     /// Name of this layer definition (default from the parameters, e.g. D10_T3_M2).
     #[arg(long)]
     pub name: Option<String>,
@@ -352,6 +364,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Observables(a) => stage_observables(&a),
         Command::Ensemble(a) => stage_ensemble(&a),
         Command::Plot(a) => stage_plot(&a),
+        Command::Report(a) => report::run(&a),
     }
 }
 
@@ -396,6 +409,7 @@ fn stage_layer(a: &LayerArgs) -> anyhow::Result<()> {
         depth: a.depth,
         thickness: a.thickness,
         wall_margin: a.wall_margin,
+        flat: a.flat,
     };
     p.validate()?;
     let name = a.name.clone().unwrap_or_else(|| p.default_name());
@@ -544,8 +558,8 @@ fn stage_plot(a: &PlotArgs) -> anyhow::Result<()> {
     let runs = find_runs(&a.path)?;
     let mut sized = Vec::new();
     for d in &runs {
-        let c = crate::run::simulate::read_run_config(d)?;
-        sized.push((c.model.width, c.n_grains, d));
+        let c = crate::io::run_dir::read_run_info(d)?;
+        sized.push((c.width, c.n_grains, d));
     }
     // Runs are sorted, so among equal sizes the first is realization 0 (max_by keeps the last maximum).
     let pick = sized
@@ -556,7 +570,12 @@ fn stage_plot(a: &PlotArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| runs[0].clone());
     let pic = config_picture(&pick, &a.layer, None)?;
     figures::register_fonts();
-    let mut written = figures::ensemble_figures(&means, &fluct, &out)?;
+    let layers = figures::FigureLayers {
+        means: &a.layer,
+        fluct: fl,
+        fig8_width: a.width,
+    };
+    let mut written = figures::ensemble_figures(&means, &fluct, &layers, &out)?;
     written.extend(figures::configuration_figure(&pic, &out, "fig2_configuration")?);
     for w in &written {
         println!("{}", w.display());
@@ -773,7 +792,7 @@ fn print_and_save(text: &str, out: Option<&std::path::Path>) -> anyhow::Result<(
 }
 
 fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
-    use crate::bench_lammps::{BenchSystem, lammps_taps, prepared, table, tapas_taps, work_dir};
+    use crate::perf::bench_lammps::{BenchSystem, lammps_taps, prepared, table, tapas_taps, work_dir};
     use crate::sim::pack::StaticCriterion;
     let mut systems = Vec::new();
     for s in &a.systems {
@@ -799,9 +818,9 @@ fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
         let engine = prepared(sys, a.seed)?;
         let dir = work_dir(&a.dir, sys);
         let plain = engine.params().clone();
-        let jumps = crate::levers::paper_settle_model(plain.clone());
-        let predicted = crate::levers::predicted_at_2e4(jumps.clone());
-        let coarse = crate::levers::predicted_at(jumps.clone(), fast.settle_dt);
+        let jumps = crate::perf::levers::paper_settle_model(plain.clone());
+        let predicted = crate::perf::levers::predicted_at_2e4(jumps.clone());
+        let coarse = crate::perf::levers::predicted_at(jumps.clone(), fast.settle_dt);
         let reference = StaticCriterion::default();
         let mut variants = vec![(plain, reference, "tapas")];
         if !a.no_fast {
@@ -856,7 +875,7 @@ fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
 }
 
 fn run_levers(a: &LeversArgs) -> anyhow::Result<()> {
-    use crate::levers::{LeversParams, default_chains, default_settles, measure, report};
+    use crate::perf::levers::{LeversParams, default_chains, default_settles, measure, report};
     let layer = crate::analysis::layer::LayerParams {
         depth: a.depth,
         thickness: a.thickness,
@@ -938,7 +957,7 @@ fn run_collisions(a: &LeversArgs, phases: usize) -> anyhow::Result<()> {
 
 fn run_bench_chain(a: &BenchChainArgs) -> anyhow::Result<()> {
     use crate::analysis::voronoi::{bench_points, cell_areas, delaunay_only};
-    use crate::bench_chain::{ChainSize, prepare, time_stages};
+    use crate::perf::bench_chain::{ChainSize, prepare, time_stages};
     let size = ChainSize {
         runs: a.runs,
         configs: a.configs,

@@ -17,10 +17,10 @@ use rayon::prelude::*;
 use crate::analysis::layer::LayerParams;
 use crate::analysis::stages::{find_runs, layer_run, observables_run, stress_run, surface_run, voronoi_run};
 use crate::analysis::surface::SurfaceParams;
-use crate::bench::{System, settled_engine};
 use crate::error::{Error, Result};
 use crate::io::parquet::{TableWriter, write_table};
 use crate::io::schema::{self, TapRow, configs_batch, contacts_batch, taps_batch};
+use crate::perf::bench::{System, settled_engine};
 use crate::run::config::RunConfig;
 use crate::sim::Model;
 
@@ -159,6 +159,7 @@ pub fn time_stages(dir: &Path, threads: usize) -> Result<Vec<StageTime>> {
         depth: 10.0,
         thickness: 3.0,
         wall_margin: 2.0,
+        flat: false,
     };
     let name = layer.default_name();
     let stages: Vec<(&str, StageFn)> = vec![

@@ -19,8 +19,8 @@ use crate::analysis::layer::{LayerParams, layer_members};
 use crate::analysis::stress::{Contact, force_moments, trace_xz};
 use crate::analysis::surface::{SurfaceParams, depths, surface};
 use crate::analysis::voronoi::{CellArea, cell_areas, phi_local};
-use crate::cputime;
 use crate::error::{Error, Result};
+use crate::perf::cputime;
 use crate::run::config::TapConfig;
 use crate::run::simulate::{run_cycle, tap as run_tap};
 use crate::sim::pack::{StaticCriterion, settle, settled_pack};
@@ -52,7 +52,7 @@ pub fn observe(engine: &Engine, layer: &LayerParams) -> Result<Obs> {
     let points: Vec<[f64; 2]> = xs.iter().zip(&zs).map(|(&x, &z)| [x, z]).collect();
     let areas = cell_areas(&ids, &points)?;
     let positions: Vec<[f64; 3]> = kin.iter().map(|k| [k.x.x, k.x.y, k.x.z]).collect();
-    let contacts: Vec<Contact> = engine.contacts().iter().map(Contact::from).collect();
+    let contacts: Vec<Contact> = engine.contacts().iter().map(stress_contact).collect();
     let sigma = force_moments(&contacts, &positions)?;
     let (mut phi, mut trace, mut n_a) = (0.0, 0.0, 0usize);
     for (i, _) in members.iter().enumerate().filter(|(_, m)| **m) {
@@ -1047,6 +1047,17 @@ pub fn report(p: &LeversParams, m: &Measured) -> String {
         }
     }
     s
+}
+
+/// An engine contact as the stress stage reads it (normal and tangential force summed).
+fn stress_contact(c: &crate::sim::ContactRecord) -> Contact {
+    let f = c.normal + c.tangential;
+    Contact {
+        i: c.i,
+        j: c.j,
+        point: [c.point.x, c.point.y, c.point.z],
+        force_on_i: [f.x, f.y, f.z],
+    }
 }
 
 #[cfg(test)]

@@ -13,8 +13,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use crate::cputime;
 use crate::error::{Error, Result};
+use crate::perf::cputime;
 use crate::run::config::TapConfig;
 use crate::run::simulate::tap as run_tap;
 use crate::sim::pack::{StaticCriterion, settled_pack};

@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 
-use crate::plot::data::{EnsembleRow, Stat};
+use crate::ensemble::rows::{EnsembleRow, Stat};
 
 /// Abscissae on which the collapse is measured.
 pub const AXES: [&str; 3] = ["gamma", "eps_eq2", "eps_measured"];

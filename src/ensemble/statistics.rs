@@ -12,11 +12,11 @@ use polars::prelude::*;
 use rayon::prelude::*;
 
 use crate::analysis::stages::{Columns, find_runs};
+use crate::ensemble::rows::{EnsembleRow, Stat};
 use crate::error::{Error, Result};
+use crate::io::run_dir::read_run_info;
 use crate::io::schema::{self, ColumnData, col, dcol, ecol, hive};
 use crate::io::table::Table;
-use crate::plot::data::{EnsembleRow, Stat};
-use crate::run::simulate::read_run_config;
 
 /// Parameters of the ensemble stage.
 #[derive(Debug, Clone, PartialEq)]
@@ -90,7 +90,7 @@ fn run_key(dir: &Path) -> Result<RunKey> {
             hive::REALIZATION
         ))
     })?;
-    let cfg = read_run_config(dir)?;
+    let cfg = read_run_info(dir)?;
     Ok(RunKey {
         dir: dir.to_path_buf(),
         width: num(2, hive::WIDTH)?,
@@ -522,6 +522,7 @@ pub fn ensemble_rows(columns: &Columns, schema: &arrow::datatypes::SchemaRef) ->
     let dtr = stat(&ecol::fluct(dcol::TR_SIGMA));
     let dtr_s = stat(&ecol::scaled(dcol::TR_SIGMA));
     let eps = stat(&ecol::mean(ecol::EPS_MEASURED));
+    let zcm = stat(&ecol::mean(dcol::Z_CM));
     (0..w.len())
         .map(|k| EnsembleRow {
             width: w[k],
@@ -542,6 +543,7 @@ pub fn ensemble_rows(columns: &Columns, schema: &arrow::datatypes::SchemaRef) ->
             dtr_sqrt_na: dtr_s[k],
             eps_eq2: e2[k],
             eps_measured: eps[k],
+            zcm: zcm[k],
         })
         .collect()
 }

@@ -1,0 +1,293 @@
+//! The realization table of one layer as curves: per system (L, h), per realization, the realization
+//! statistics at each position of the Γ ramp; ensemble curves (mean ± standard error over realizations)
+//! on any abscissa, for all realizations or a bootstrap resample of them.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use crate::error::Result;
+use crate::io::schema::{self, col, dcol, ecol, hive};
+use crate::io::table::Table;
+
+use super::stats::mean_se;
+
+/// A realization statistic the findings use (columns of the realization table).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Q {
+    /// φ_realiz: mean of φ_conf over the window.
+    Phi,
+    /// Δφ_realiz.
+    DPhi,
+    /// Δφ_realiz √N_a.
+    DPhiScaled,
+    /// Tr Σ_realiz (literal sign, negative under compression).
+    Tr,
+    /// ΔTrΣ_realiz.
+    DTr,
+    /// ΔTrΣ_realiz √N_a.
+    DTrScaled,
+    /// Σxx.
+    Sxx,
+    /// Σyy (normal to the cell plane).
+    Syy,
+    /// Σzz.
+    Szz,
+    /// Centre-of-mass height at rest.
+    Zcm,
+    /// Measured ε (Eq. 1).
+    EpsMeasured,
+    /// Mean layer population N_a.
+    NA,
+}
+
+const ALL: [Q; 12] = [
+    Q::Phi,
+    Q::DPhi,
+    Q::DPhiScaled,
+    Q::Tr,
+    Q::DTr,
+    Q::DTrScaled,
+    Q::Sxx,
+    Q::Syy,
+    Q::Szz,
+    Q::Zcm,
+    Q::EpsMeasured,
+    Q::NA,
+];
+
+impl Q {
+    /// The realization-table column.
+    pub fn column(self) -> String {
+        match self {
+            Q::Phi => ecol::mean(dcol::PHI_CONF),
+            Q::DPhi => ecol::fluct(dcol::PHI_CONF),
+            Q::DPhiScaled => ecol::scaled(dcol::PHI_CONF),
+            Q::Tr => ecol::mean(dcol::TR_SIGMA),
+            Q::DTr => ecol::fluct(dcol::TR_SIGMA),
+            Q::DTrScaled => ecol::scaled(dcol::TR_SIGMA),
+            Q::Sxx => ecol::mean(dcol::SIGMA[0][0]),
+            Q::Syy => ecol::mean(dcol::SIGMA[1][1]),
+            Q::Szz => ecol::mean(dcol::SIGMA[2][2]),
+            Q::Zcm => ecol::mean(dcol::Z_CM),
+            Q::EpsMeasured => ecol::mean(ecol::EPS_MEASURED),
+            Q::NA => ecol::N_A.to_string(),
+        }
+    }
+    /// How a report writes it.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Q::Phi => "φ",
+            Q::DPhi => "Δφ",
+            Q::DPhiScaled => "Δφ√N_a",
+            Q::Tr => "Tr Σ",
+            Q::DTr => "ΔTrΣ",
+            Q::DTrScaled => "ΔTrΣ√N_a",
+            Q::Sxx => "Σxx",
+            Q::Syy => "Σyy",
+            Q::Szz => "Σzz",
+            Q::Zcm => "z_cm",
+            Q::EpsMeasured => "ε (measured)",
+            Q::NA => "N_a",
+        }
+    }
+    fn index(self) -> usize {
+        ALL.iter().position(|&q| q == self).expect("listed")
+    }
+}
+
+/// The abscissa a curve is drawn against.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Axis {
+    /// Γ = A ω² / g.
+    Gamma,
+    /// Eq. 2 with h_0 the nominal height h: ε = 1 + (Aω)²/(2 g h).
+    EpsNominal,
+    /// Eq. 2 with h_0 the centre-of-mass height at rest: ε = 1 + (Aω)²/(2 g z_cm).
+    EpsRest,
+    /// Eq. 1 measured: h_max / h_0 of the centre of mass in each tap.
+    EpsMeasured,
+}
+
+impl Axis {
+    /// How a report writes it.
+    pub fn label(self) -> &'static str {
+        match self {
+            Axis::Gamma => "Γ",
+            Axis::EpsNominal => "ε (Eq. 2, h₀ = h)",
+            Axis::EpsRest => "ε (Eq. 2, h₀ = z_cm at rest)",
+            Axis::EpsMeasured => "ε (Eq. 1, measured)",
+        }
+    }
+}
+
+/// One system of a layer's realization table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct System {
+    /// Width L (d).
+    pub width: f64,
+    /// Nominal height h (d).
+    pub height: f64,
+    /// Grains N.
+    pub n_grains: u32,
+    /// Γ at each ramp position.
+    pub gammas: Vec<f64>,
+    /// A ω at each ramp position.
+    pub a_omega: Vec<f64>,
+    /// Realization ids, in the order of `values`.
+    pub realizations: Vec<u32>,
+    /// values[r][k][q]: realization r at ramp position k.
+    values: Vec<Vec<[f64; ALL.len()]>>,
+}
+
+/// A curve: abscissa, mean and standard error per ramp position (ramp order, highest Γ first).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Curve {
+    /// Abscissae.
+    pub x: Vec<f64>,
+    /// Means over realizations.
+    pub y: Vec<f64>,
+    /// Standard errors (standard deviation over realizations / √R).
+    pub se: Vec<f64>,
+}
+
+impl System {
+    /// `L = 13.3, h = 30`.
+    pub fn name(&self) -> String {
+        format!("L = {}, h = {}", self.width, self.height)
+    }
+    /// Realizations R.
+    pub fn r(&self) -> usize {
+        self.values.len()
+    }
+    /// The value of `q` of realization index `r` at ramp position `k`.
+    pub fn value(&self, r: usize, k: usize, q: Q) -> f64 {
+        self.values[r][k][q.index()]
+    }
+    /// The mean over the realizations `pick` (indices into `realizations`, repeats allowed) of `q` at
+    /// ramp position `k`, with its standard error.
+    pub fn stat(&self, q: Q, k: usize, pick: &[usize]) -> (f64, f64) {
+        let v: Vec<f64> = pick.iter().map(|&r| self.value(r, k, q)).collect();
+        mean_se(&v)
+    }
+    /// Every realization index, once.
+    pub fn all(&self) -> Vec<usize> {
+        (0..self.r()).collect()
+    }
+    /// The abscissa at ramp position `k` (ε readings from the means over `pick`).
+    pub fn x(&self, axis: Axis, k: usize, pick: &[usize]) -> f64 {
+        let aw2 = self.a_omega[k] * self.a_omega[k];
+        match axis {
+            Axis::Gamma => self.gammas[k],
+            Axis::EpsNominal => 1.0 + aw2 / (2.0 * self.height),
+            Axis::EpsRest => 1.0 + aw2 / (2.0 * self.stat(Q::Zcm, k, pick).0),
+            Axis::EpsMeasured => self.stat(Q::EpsMeasured, k, pick).0,
+        }
+    }
+    /// The ensemble curve of `q` against `axis` over the realizations `pick`.
+    pub fn curve(&self, q: Q, axis: Axis, pick: &[usize]) -> Curve {
+        let mut c = Curve::default();
+        for k in 0..self.gammas.len() {
+            let (m, se) = self.stat(q, k, pick);
+            c.x.push(self.x(axis, k, pick));
+            c.y.push(m);
+            c.se.push(se);
+        }
+        c
+    }
+}
+
+/// Reads the realization table `realizations_<layer>.parquet` at the root of `tree` into systems sorted
+/// by (h, L). Realizations missing a ramp position are left out and named in the returned notes.
+pub fn read_systems(tree: &Path, layer: &str) -> Result<(Vec<System>, Vec<String>)> {
+    let path = tree.join(schema::realizations_file(layer));
+    let t = Table::read(&path, &schema::realizations_schema())?;
+    let (w, h) = (t.f64(hive::WIDTH)?, t.f64(hive::HEIGHT)?);
+    let (real, n, gi) = (
+        t.u32(hive::REALIZATION)?,
+        t.u32(ecol::N_GRAINS)?,
+        t.u32(col::GAMMA_INDEX)?,
+    );
+    let (g, a, o) = (t.f64(col::GAMMA)?, t.f64(col::AMPLITUDE)?, t.f64(col::OMEGA)?);
+    let cols: Vec<&[f64]> = ALL.iter().map(|q| t.f64(&q.column())).collect::<Result<_>>()?;
+    type Key = (u64, u64);
+    let mut rows: BTreeMap<Key, BTreeMap<u32, BTreeMap<u32, usize>>> = BTreeMap::new();
+    for k in 0..t.len() {
+        rows.entry((h[k].to_bits(), w[k].to_bits()))
+            .or_default()
+            .entry(real[k])
+            .or_default()
+            .insert(gi[k], k);
+    }
+    let (mut systems, mut notes) = (Vec::new(), Vec::new());
+    for by_real in rows.values() {
+        let positions: Vec<u32> = by_real
+            .values()
+            .flat_map(|m| m.keys().copied())
+            .collect::<std::collections::BTreeSet<_>>()
+            .into_iter()
+            .collect();
+        let first = *by_real
+            .values()
+            .next()
+            .and_then(|m| m.values().next())
+            .expect("a row");
+        let mut s = System {
+            width: w[first],
+            height: h[first],
+            n_grains: n[first],
+            gammas: Vec::new(),
+            a_omega: Vec::new(),
+            realizations: Vec::new(),
+            values: Vec::new(),
+        };
+        for (&r, m) in by_real {
+            if m.len() != positions.len() {
+                notes.push(format!(
+                    "{}: realization {r} has {} of {} ramp positions; left out",
+                    s.name(),
+                    m.len(),
+                    positions.len()
+                ));
+                continue;
+            }
+            if s.gammas.is_empty() {
+                s.gammas = m.values().map(|&k| g[k]).collect();
+                s.a_omega = m.values().map(|&k| a[k] * o[k]).collect();
+            }
+            s.realizations.push(r);
+            s.values
+                .push(m.values().map(|&k| std::array::from_fn(|q| cols[q][k])).collect());
+        }
+        if !s.values.is_empty() {
+            systems.push(s);
+        }
+    }
+    Ok((systems, notes))
+}
+
+/// Systems built directly from values (tests and synthetic inputs): `values[r][k]` gives, per realization
+/// and ramp position, the value of each quantity `q` through `f(q, r, k)`.
+pub fn synthetic(
+    width: f64,
+    height: f64,
+    gammas: &[f64],
+    a_omega: &[f64],
+    realizations: usize,
+    f: impl Fn(Q, usize, usize) -> f64,
+) -> System {
+    System {
+        width,
+        height,
+        n_grains: (width * height).ceil() as u32,
+        gammas: gammas.to_vec(),
+        a_omega: a_omega.to_vec(),
+        realizations: (0..realizations as u32).collect(),
+        values: (0..realizations)
+            .map(|r| {
+                (0..gammas.len())
+                    .map(|k| std::array::from_fn(|q| f(ALL[q], r, k)))
+                    .collect()
+            })
+            .collect(),
+    }
+}

@@ -1,0 +1,103 @@
+//! A run directory on disk, as the stages downstream of the simulator see it: atomic writes, finding the
+//! runs of a campaign tree, and the few run parameters the analysis needs, read from `run.toml` without
+//! the simulator's types (data flows one way: the run driver writes run.toml, analysis only reads it).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+
+use super::schema;
+
+/// The resolved parameters of a run, written by the run driver.
+pub const RUN_TOML: &str = "run.toml";
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same directory, fsync, rename.
+pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = tmp_path(path);
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    result.map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        Error::io(path, e)
+    })
+}
+
+/// The temporary name a file is written under before it is renamed into place.
+pub fn tmp_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+    name.push(".tmp");
+    path.with_file_name(name)
+}
+
+/// Every run directory (one holding taps.parquet) under `root`, sorted; an error when there is none.
+pub fn find_runs(root: &Path) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        if d.join(schema::TAPS_FILE).is_file() {
+            out.push(d);
+            continue;
+        }
+        let entries = std::fs::read_dir(&d).map_err(|e| Error::io(&d, e))?;
+        for e in entries {
+            let p = e.map_err(|e| Error::io(&d, e))?.path();
+            if p.is_dir() {
+                stack.push(p);
+            }
+        }
+    }
+    if out.is_empty() {
+        return Err(Error::Format {
+            path: root.to_path_buf(),
+            what: "no complete run found (no taps.parquet; produce one with `tapas simulate`)".into(),
+        });
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// What the analysis needs of a run's parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunInfo {
+    /// Grains N.
+    pub n_grains: usize,
+    /// Cell width L (d).
+    pub width: f64,
+    /// The file's text (for reports that quote the settings).
+    pub text: String,
+}
+
+/// Reads `dir/run.toml`; a missing file, bad TOML or a missing or out-of-range `n_grains` or
+/// `model.width` is an error naming the file and the key.
+pub fn read_run_info(dir: &Path) -> Result<RunInfo> {
+    let path = dir.join(RUN_TOML);
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+    let bad = |what: String| Error::Format {
+        path: path.clone(),
+        what,
+    };
+    let table: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| bad(e.to_string().trim_end().into()))?;
+    let n_grains = table
+        .get("n_grains")
+        .and_then(toml::Value::as_integer)
+        .filter(|&n| n >= 1)
+        .ok_or_else(|| bad("`n_grains` missing or not an integer ≥ 1".into()))?;
+    let width = table
+        .get("model")
+        .and_then(|m| m.get("width"))
+        .and_then(|w| w.as_float().or_else(|| w.as_integer().map(|i| i as f64)))
+        .filter(|w| w.is_finite() && *w > 0.0)
+        .ok_or_else(|| bad("`model.width` missing or not a number > 0".into()))?;
+    Ok(RunInfo {
+        n_grains: n_grains as usize,
+        width,
+        text,
+    })
+}
