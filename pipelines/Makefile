@@ -36,17 +36,19 @@ demo:
 # The findings campaign (findings.toml, about 1.5–2 h on 2 cores): the paper's layers, the thickness sweep
 # of F7 and the flat layer of F8, then the report. `findings-docs` copies its report, figures and
 # campaign tables into docs/findings/.
-FINDINGS_LAYERS := D10_T1_M2 D10_T2_M2 D10_T5_M2 D10_T8_M2 D10_T3_M2_flat
+# Every layer keeps its grains 2 d above the base (_B2), as 2 d from the walls: where the surface of the
+# widest cell dips, the 15 d layer would otherwise reach the base.
+FINDINGS_LAYERS := D10_T1_M2_B2 D10_T2_M2_B2 D10_T5_M2_B2 D10_T8_M2_B2 D10_T3_M2_B2_flat
 findings:
 	$(MAKE) -j$(JOBS) campaign CAMPAIGN=findings.toml NAME=findings DEPTH=10 THICKNESS=3 FDEPTH=10 FTHICKNESS=15 \
-	  K_AVG=5 EXTRA_LAYERS="$(FINDINGS_LAYERS)"
+	  BASE=2 K_AVG=5 EXTRA_LAYERS="$(FINDINGS_LAYERS)"
 
-FINDINGS_FIGS := $(OUT)/findings/figures-D10_T3_M2-D10_T15_M2
+FINDINGS_FIGS := $(OUT)/findings/figures-D10_T3_M2_B2-D10_T15_M2_B2
 findings-docs:
 	mkdir -p $(ROOT)/docs/findings/figures $(ROOT)/docs/findings/tables
 	cp $(FINDINGS_FIGS)/*.png $(FINDINGS_FIGS)/*.svg $(ROOT)/docs/findings/figures/
 	cp $(OUT)/findings/tree/*.parquet $(OUT)/findings/tree/*.txt $(ROOT)/docs/findings/tables/
-	$(TAPAS) report $(OUT)/findings/tree --layer D10_T3_M2 --fluct-layer D10_T15_M2 --k-avg 5 \
+	$(TAPAS) report $(OUT)/findings/tree --layer D10_T3_M2_B2 --fluct-layer D10_T15_M2_B2 --k-avg 5 \
 	  --figures $(ROOT)/docs/findings/figures --out $(ROOT)/docs/findings
 
 paper:
@@ -70,9 +72,12 @@ THICKNESS ?= 3
 FDEPTH ?= 10
 FTHICKNESS ?= 15
 MARGIN ?= 2
+# Least height above the base of a layer grain (0: none; else the names gain _B…).
+BASE ?= 0
 K_AVG ?= 100
-LAYER := D$(DEPTH)_T$(THICKNESS)_M$(MARGIN)
-FLAYER := D$(FDEPTH)_T$(FTHICKNESS)_M$(MARGIN)
+BSUFFIX := $(if $(filter-out 0,$(BASE)),_B$(BASE),)
+LAYER := D$(DEPTH)_T$(THICKNESS)_M$(MARGIN)$(BSUFFIX)
+FLAYER := D$(FDEPTH)_T$(FTHICKNESS)_M$(MARGIN)$(BSUFFIX)
 # Further layers for the report (the thickness sweep of F7, the flat layer of F8), e.g. D10_T1_M2 D10_T3_M2_flat.
 EXTRA_LAYERS ?=
 LAYERS := $(sort $(LAYER) $(FLAYER) $(EXTRA_LAYERS))
@@ -105,12 +110,12 @@ $(TREE)/%/surface.parquet: $(TREE)/%/taps.parquet
 $(TREE)/%/stress.parquet: $(TREE)/%/taps.parquet
 	$(TAPAS) stress $(TREE)/$*
 
-# Layer files carry their parameters in their names (D…_T…_M…[_flat]), so several definitions live side
+# Layer files carry their parameters in their names (D…_T…_M…[_B…][_flat]), so several definitions live side
 # by side; one set of rules per layer, its depth, thickness, margin and flatness read back from the name.
 layer_word = $(patsubst $(1)%,%,$(word $(2),$(subst _, ,$(3))))
 define LAYER_RULES
 $(TREE)/%/layer_$(1).parquet: $(TREE)/%/surface.parquet
-	$(TAPAS) layer $(TREE)/$$* --depth $(call layer_word,D,1,$(1)) --thickness $(call layer_word,T,2,$(1)) --wall-margin $(call layer_word,M,3,$(1)) $(if $(filter flat,$(word 4,$(subst _, ,$(1)))),--flat,)
+	$(TAPAS) layer $(TREE)/$$* --depth $(call layer_word,D,1,$(1)) --thickness $(call layer_word,T,2,$(1)) --wall-margin $(call layer_word,M,3,$(1)) $(if $(filter flat,$(subst _, ,$(1))),--flat,) $(patsubst B%,--base-margin %,$(filter B%,$(subst _, ,$(1))))
 
 $(TREE)/%/voronoi_$(1).parquet: $(TREE)/%/layer_$(1).parquet
 	$(TAPAS) voronoi $(TREE)/$$* --layer $(1)

@@ -68,7 +68,7 @@ fn campaign(narrow_offset: bool, scaled_fluct: bool) -> Vec<System> {
                     Q::DTr => 2.0 / n_a.sqrt() * (1.0 + n(0.02)),
                     Q::DTrScaled => 2.0 * (1.0 + n(0.02)),
                     Q::Sxx => 0.4 * tr,
-                    Q::Syy => 0.02 * tr * (1.0 + n(0.05)),
+                    Q::Syy => 0.04 * tr * (1.0 + n(0.05)),
                     Q::Szz => 0.6 * tr,
                     Q::Zcm => 0.48 * h,
                     Q::EpsMeasured => 1.0 + 0.8 * (e - 1.0),
@@ -132,11 +132,13 @@ fn a_known_campaign_reproduces_f1_to_f5() {
     let (d, _) = f4b.number("delta_mtr L = 13.3").unwrap();
     assert!((d + 1.0).abs() < 0.1, "{d}");
 
-    // F5: Σyy = 0.02 Tr Σ against Σxx = 0.4 Tr Σ: the ratio is 0.05.
+    // F5: Σyy = 0.04 Tr Σ against Σxx = 0.4 Tr Σ and Σzz = 0.6 Tr Σ: ratios 0.1 and 0.067.
     let f5 = get(&f, "F5");
     assert_eq!(f5.verdict, Verdict::Reproduced, "{f5:?}");
-    let (ratio, _) = f5.number("syy ratio L = 13.3, h = 30").unwrap();
-    assert!((ratio - 0.05).abs() < 0.004, "{ratio}");
+    let (ratio, _) = f5.number("syy/sxx L = 13.3, h = 30").unwrap();
+    assert!((ratio - 0.1).abs() < 0.003, "{ratio}");
+    let (ratio, _) = f5.number("syy/szz L = 13.3, h = 30").unwrap();
+    assert!((ratio - 0.0667).abs() < 0.002, "{ratio}");
 }
 
 #[test]
@@ -211,4 +213,38 @@ fn a_monotonic_ramp_does_not_resolve_the_minimum() {
         v => panic!("{v:?}"),
     }
     assert!(matches!(get(&f, "F1b").verdict, Verdict::NotResolved(_)));
+}
+
+#[test]
+fn a_thickness_sweep_whose_means_settle_at_3_d_and_fluctuations_at_8_d_reproduces_f7() {
+    let aw = a_omega();
+    let thicknesses = [1.0, 2.0, 3.0, 5.0, 8.0, 15.0];
+    let sweep: Vec<(f64, Vec<System>)> = thicknesses
+        .iter()
+        .enumerate()
+        .map(|(ti, &t)| {
+            // φ off by 0.01 below 3 d, then flat; Δφ√N_a grows by 20 % per step up to 8 d, then flat.
+            let phi = 0.82 + if t < 3.0 { 0.01 } else { 0.0 };
+            let fl = 0.1 * 1.2f64.powi(ti.min(4) as i32);
+            let s = synthetic(13.3, 30.0, &gammas(), &aw, R, |q, r, k| match q {
+                Q::Phi => phi + 1e-3 * noise(ti, r, k, 0),
+                Q::DPhiScaled => fl * (1.0 + 0.01 * noise(ti, r, k, 1)),
+                _ => 1.0,
+            });
+            (t, vec![s])
+        })
+        .collect();
+    let f = findings(&Inputs {
+        thickness: sweep,
+        ..Default::default()
+    });
+    let f7 = get(&f, "F7");
+    assert_eq!(f7.verdict, Verdict::Reproduced, "{f7:?}");
+    assert!(
+        f7.value.contains("φ converges from T = 3 d") && f7.value.contains("Δφ√N_a converges from T = 8 d"),
+        "{}",
+        f7.value
+    );
+    let (shift, _) = f7.number("phi shift T = 2 vs 3").unwrap();
+    assert!((shift - 0.01).abs() < 1e-3, "{shift}");
 }

@@ -4,7 +4,7 @@
 //! 15 d thick for fluctuations).
 //!
 //! Grain i is a member iff D ≤ depth_i ≤ D + T and wall_margin ≤ x_i ≤ L − wall_margin. All four bounds
-//! are inclusive. Depths come from [`super::surface::depths`].
+//! are inclusive (and, with a base margin B, z_i ≥ B). Depths come from [`super::surface::depths`].
 //!
 //! The flat layer (`flat`, for the paper's comparison in Sec. III D) measures depth from the mean height
 //! of the configuration's free-surface profile instead of the local surface: a horizontal band.
@@ -22,6 +22,9 @@ pub struct LayerParams {
     pub wall_margin: f64,
     /// Depth below the mean surface height (a horizontal band) instead of below the local surface.
     pub flat: bool,
+    /// Least height of a member's centre above the base (default 0: none). Where the surface dips, a deep
+    /// layer can reach the base; this keeps its bottom rows out, as the wall margin keeps the walls'.
+    pub base_margin: f64,
 }
 
 impl Default for LayerParams {
@@ -31,6 +34,7 @@ impl Default for LayerParams {
             thickness: 3.0,
             wall_margin: 2.0,
             flat: false,
+            base_margin: 0.0,
         }
     }
 }
@@ -46,15 +50,22 @@ impl LayerParams {
             "a finite number > 0",
         )?;
         let m = self.wall_margin;
-        check("wall_margin", m, m >= 0.0, "a finite number ≥ 0")
+        check("wall_margin", m, m >= 0.0, "a finite number ≥ 0")?;
+        let b = self.base_margin;
+        check("base_margin", b, b >= 0.0, "a finite number ≥ 0")
     }
 
     /// The parameters as stored in a layer file's metadata: `depth=10 thickness=3 wall_margin=2`, with
     /// ` flat=true` appended for a flat layer.
     pub fn to_metadata(&self) -> String {
         let flat = if self.flat { " flat=true" } else { "" };
+        let base = if self.base_margin > 0.0 {
+            format!(" base_margin={}", self.base_margin)
+        } else {
+            String::new()
+        };
         format!(
-            "depth={} thickness={} wall_margin={}{flat}",
+            "depth={} thickness={} wall_margin={}{base}{flat}",
             self.depth, self.thickness, self.wall_margin
         )
     }
@@ -62,7 +73,15 @@ impl LayerParams {
     /// The default name of this layer definition, e.g. `D10_T3_M2` (`D10_T3_M2_flat` when flat).
     pub fn default_name(&self) -> String {
         let flat = if self.flat { "_flat" } else { "" };
-        format!("D{}_T{}_M{}{flat}", self.depth, self.thickness, self.wall_margin)
+        let base = if self.base_margin > 0.0 {
+            format!("_B{}", self.base_margin)
+        } else {
+            String::new()
+        };
+        format!(
+            "D{}_T{}_M{}{base}{flat}",
+            self.depth, self.thickness, self.wall_margin
+        )
     }
 
     /// Parses [`LayerParams::to_metadata`]'s format; `None` when a key is missing or not a number.
@@ -77,6 +96,7 @@ impl LayerParams {
             thickness: get("thickness")?,
             wall_margin: get("wall_margin")?,
             flat: text.split_whitespace().any(|kv| kv == "flat=true"),
+            base_margin: get("base_margin").unwrap_or(0.0),
         })
     }
 }
@@ -232,12 +252,19 @@ mod tests {
             thickness: 15.0,
             wall_margin: 2.5,
             flat: false,
+            base_margin: 0.0,
         };
         assert_eq!(LayerParams::from_metadata(&p.to_metadata()), Some(p));
         let flat = LayerParams { flat: true, ..p };
         assert_eq!(LayerParams::from_metadata(&flat.to_metadata()), Some(flat));
         assert_eq!(flat.default_name(), "D10_T15_M2.5_flat");
         assert_eq!(p.default_name(), "D10_T15_M2.5");
+        let based = LayerParams {
+            base_margin: 2.0,
+            ..flat
+        };
+        assert_eq!(LayerParams::from_metadata(&based.to_metadata()), Some(based));
+        assert_eq!(based.default_name(), "D10_T15_M2.5_B2_flat");
         assert_eq!(
             LayerParams::from_metadata("depth=1 thickness=x wall_margin=2"),
             None

@@ -132,7 +132,11 @@ pub fn layer_stage(
             None => local,
         };
         let m = layer_members(c.x, d, width, p).map_err(|e| configs.error(&format!("tap {}: {e}", c.tap)))?;
-        for (g, _) in m.iter().enumerate().filter(|(_, m)| **m) {
+        for (g, _) in m
+            .iter()
+            .enumerate()
+            .filter(|(g, m)| **m && c.z[*g] >= p.base_margin)
+        {
             tap.push(c.tap);
             grain.push(g as u32);
         }

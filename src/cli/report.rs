@@ -35,16 +35,13 @@ pub struct ReportArgs {
     pub out: Option<PathBuf>,
 }
 
-/// A layer name `D10_T3_M2` (or `…_flat`) as (D, T, M, flat).
-fn parse_layer(name: &str) -> Option<(f64, f64, f64, bool)> {
-    let (body, flat) = match name.strip_suffix("_flat") {
-        Some(b) => (b, true),
-        None => (name, false),
-    };
-    let rest = body.strip_prefix('D')?;
+/// A layer name `D10_T3_M2` (or `D10_T3_M2_B2`, `…_flat`) as (D, T, the rest from `_M` on): layers of a
+/// thickness sweep share D and the rest.
+fn parse_layer(name: &str) -> Option<(f64, f64, String)> {
+    let rest = name.strip_prefix('D')?;
     let (d, rest) = rest.split_once("_T")?;
-    let (t, m) = rest.split_once("_M")?;
-    Some((d.parse().ok()?, t.parse().ok()?, m.parse().ok()?, flat))
+    let k = rest.find("_M")?;
+    Some((d.parse().ok()?, rest[..k].parse().ok()?, rest[k..].to_string()))
 }
 
 /// The layers at the root of `tree` that have a realization table.
@@ -181,23 +178,24 @@ pub fn run(a: &ReportArgs) -> anyhow::Result<()> {
     let (means, mut notes) = findings::read_systems(tree, &a.layer)?;
     let (fluct, n2) = findings::read_systems(tree, &a.fluct_layer)?;
     notes.extend(n2);
-    let (d, _, m, _) = parse_layer(&a.layer)
+    let (d, _, rest) = parse_layer(&a.layer)
         .ok_or_else(|| anyhow::anyhow!("--layer {}: not a layer name like D10_T3_M2", a.layer))?;
     let mut thickness = Vec::new();
     let mut flat = Vec::new();
     for name in layers_with_tables(tree)? {
-        match parse_layer(&name) {
-            Some((dd, t, mm, false)) if dd == d && mm == m => {
-                thickness.push((t, findings::read_systems(tree, &name)?.0));
-            }
-            Some(_) if name == format!("{}_flat", a.layer) => flat = findings::read_systems(tree, &name)?.0,
-            _ => {}
+        if name == format!("{}_flat", a.layer) {
+            flat = findings::read_systems(tree, &name)?.0;
+        } else if let Some((dd, t, r)) = parse_layer(&name)
+            && dd == d
+            && r == rest
+        {
+            thickness.push((t, findings::read_systems(tree, &name)?.0));
         }
     }
     thickness.sort_by(|x, y| x.0.total_cmp(&y.0));
     if thickness.len() < 3 {
         notes.push(format!(
-            "thickness sweep (F7): realization tables for {} thicknesses at D = {d}, M = {m}; at least 3 needed",
+            "thickness sweep (F7): realization tables for {} thicknesses at D = {d} ({rest}); at least 3 needed",
             thickness.len()
         ));
         thickness.clear();
@@ -265,8 +263,11 @@ mod tests {
 
     #[test]
     fn layer_names_parse() {
-        assert_eq!(parse_layer("D10_T3_M2"), Some((10.0, 3.0, 2.0, false)));
-        assert_eq!(parse_layer("D5_T1.5_M2_flat"), Some((5.0, 1.5, 2.0, true)));
+        assert_eq!(parse_layer("D10_T3_M2"), Some((10.0, 3.0, "_M2".into())));
+        assert_eq!(
+            parse_layer("D5_T1.5_M2_B2_flat"),
+            Some((5.0, 1.5, "_M2_B2_flat".into()))
+        );
         assert_eq!(parse_layer("D10_T3"), None);
     }
 }

@@ -7,3 +7,4 @@ pub mod findings;
 pub mod report;
 pub mod rows;
 pub mod statistics;
+pub mod summary;

@@ -160,6 +160,7 @@ pub fn time_stages(dir: &Path, threads: usize) -> Result<Vec<StageTime>> {
         thickness: 3.0,
         wall_margin: 2.0,
         flat: false,
+        base_margin: 0.0,
     };
     let name = layer.default_name();
     let stages: Vec<(&str, StageFn)> = vec![

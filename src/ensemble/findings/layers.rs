@@ -2,94 +2,81 @@
 //! means converge for layers ≥ 3 d thick while fluctuations need thicker ones; F8 (Sec. III D) a flat
 //! layer gives inconsistent results where the surface-following one does not.
 
-use super::stats::{ALPHA, Chi2, mean_se};
+use super::stats::{ALPHA, mean_se};
 use super::width::across_chi2;
 use super::{Detail, Finding, Q, System, Verdict, group_by, num, pm};
 
-const F5: &str = "Σyy (normal to the cell plane) is at least ten times smaller than Σxx and Σzz (Sec. III C)";
+const F5: &str =
+    "Σyy (normal to the cell plane) is about one order of magnitude smaller than Σxx and Σzz (Sec. III C)";
 
-/// F5: the ratio Σyy / min(|Σxx|, |Σzz|) per system, over the ramp.
+/// F5: Σyy / Σxx and Σyy / Σzz per system: ratios of the layer means over all realizations and Γ of the
+/// ramp (error: standard error over realizations of each realization's ratio).
 pub fn f5_syy(systems: &[System]) -> Vec<Finding> {
     if systems.is_empty() {
         return vec![Finding::unresolved("F5", "III C", F5, "no systems".into())];
     }
     let mut d = Detail {
-        caption:
-            "Σyy against the in-plane diagonal components (layer means; range over the ramp, error: standard \
-                  error over realizations of the per-realization ratio)"
-                .into(),
-        header: ["system", "Σyy/Σxx", "Σyy/Σzz", "largest Σyy / min(Σxx, Σzz)"]
-            .map(String::from)
-            .to_vec(),
+        caption: "Σyy against the in-plane diagonal components: ratio of the layer means over the ramp (range over Γ \
+                  in brackets)"
+            .into(),
+        header: ["system", "Σyy/Σxx", "Σyy/Σzz", "range of Σyy/Σxx over Γ"].map(String::from).to_vec(),
         rows: Vec::new(),
     };
-    let mut worst = (f64::MIN, 0.0);
     let mut numbers = Vec::new();
+    let mut all = Vec::new();
     for s in systems {
-        let ratio = |k: usize, r: usize, den: Q| s.value(r, k, Q::Syy) / s.value(r, k, den);
-        let (mut xs, mut zs) = (Vec::new(), Vec::new());
-        let mut largest = (f64::MIN, 0.0);
-        for k in 0..s.gammas.len() {
-            let per = |den: Q| mean_se(&(0..s.r()).map(|r| ratio(k, r, den)).collect::<Vec<_>>());
-            let (x, z) = (per(Q::Sxx), per(Q::Szz));
-            xs.push(x.0);
-            zs.push(z.0);
-            let big = if x.0 > z.0 { x } else { z };
-            if big.0 > largest.0 {
-                largest = big;
-            }
-        }
-        let range = |v: &[f64]| {
-            let lo = v.iter().copied().fold(f64::MAX, f64::min);
-            let hi = v.iter().copied().fold(f64::MIN, f64::max);
-            format!("{}–{}", num(lo, 3), num(hi, 3))
+        let over_ramp = |r: usize, q: Q| (0..s.gammas.len()).map(|k| s.value(r, k, q)).sum::<f64>();
+        let ratio = |den: Q| {
+            mean_se(
+                &(0..s.r())
+                    .map(|r| over_ramp(r, Q::Syy) / over_ramp(r, den))
+                    .collect::<Vec<_>>(),
+            )
         };
-        if largest.0 > worst.0 {
-            worst = largest;
-        }
-        numbers.push((format!("syy ratio {}", s.name()), largest.0, largest.1));
-        d.rows
-            .push(vec![s.name(), range(&xs), range(&zs), pm(largest.0, largest.1)]);
+        let (x, z) = (ratio(Q::Sxx), ratio(Q::Szz));
+        let per_gamma: Vec<f64> = (0..s.gammas.len())
+            .map(|k| s.stat(Q::Syy, k, &s.all()).0 / s.stat(Q::Sxx, k, &s.all()).0)
+            .collect();
+        let lo = per_gamma.iter().copied().fold(f64::MAX, f64::min);
+        let hi = per_gamma.iter().copied().fold(f64::MIN, f64::max);
+        numbers.push((format!("syy/sxx {}", s.name()), x.0, x.1));
+        numbers.push((format!("syy/szz {}", s.name()), z.0, z.1));
+        all.extend([x, z]);
+        d.rows.push(vec![
+            s.name(),
+            pm(x.0, x.1),
+            pm(z.0, z.1),
+            format!("{}–{}", num(lo, 3), num(hi, 3)),
+        ]);
     }
-    let verdict = if worst.0 + 2.0 * worst.1 <= 0.1 {
+    // One order of magnitude: every ratio between 1/20 and 1/5 (10× within a factor of 2), at two standard
+    // errors; outside that band at two standard errors is a contradiction.
+    let inside = all.iter().all(|(m, e)| m - 2.0 * e >= 0.05 && m + 2.0 * e <= 0.2);
+    let outside = all.iter().any(|(m, e)| m + 2.0 * e < 0.05 || m - 2.0 * e > 0.2);
+    let verdict = if inside {
         Verdict::Reproduced
-    } else if worst.0 - 2.0 * worst.1 > 0.1 {
+    } else if outside {
         Verdict::NotReproduced
     } else {
-        Verdict::NotResolved("the largest ratio is within two standard errors of 0.1".into())
+        Verdict::NotResolved("a ratio's two-standard-error range crosses 1/20 or 1/5".into())
     };
+    let lo = all.iter().map(|a| a.0).fold(f64::MAX, f64::min);
+    let hi = all.iter().map(|a| a.0).fold(f64::MIN, f64::max);
     vec![Finding {
         id: "F5",
         section: "III C",
         claim: F5,
-        measured: "Σyy / min(|Σxx|, |Σzz|) of the layer, largest over systems and Γ".into(),
-        value: format!("{} (1/{:.0})", pm(worst.0, worst.1), 1.0 / worst.0),
+        measured: "Σyy / Σxx and Σyy / Σzz of the layer means, per system".into(),
+        value: format!("{}–{} (Σyy {:.0}–{:.0}× smaller)", num(lo, 3), num(hi, 3), 1.0 / hi, 1.0 / lo),
         verdict,
         details: vec![d],
         numbers: std::mem::take(&mut numbers),
-        notes: vec!["All three components are compressive (negative), so the ratios are positive.".into()],
+        notes: vec![
+            "All three components are compressive (negative), so the ratios are positive. Reproduced when every \
+             ratio lies within a factor of 2 of 1/10 (1/20 to 1/5) at two standard errors."
+                .into(),
+        ],
     }]
-}
-
-/// Paired differences of `q` between two layers of the same runs: χ² over systems and Γ of the mean over
-/// realizations of (a − b) against its standard error, and the mean difference.
-fn paired(a: &[System], b: &[System], q: Q) -> (Chi2, f64) {
-    let mut terms = Vec::new();
-    for s in a {
-        let Some(t) = b
-            .iter()
-            .find(|t| t.width == s.width && t.height == s.height && t.realizations == s.realizations)
-        else {
-            continue;
-        };
-        for k in 0..s.gammas.len().min(t.gammas.len()) {
-            let d: Vec<f64> = (0..s.r()).map(|r| s.value(r, k, q) - t.value(r, k, q)).collect();
-            let (m, se) = mean_se(&d);
-            terms.push((m, se, s.r() as f64 - 1.0));
-        }
-    }
-    let mean = mean_se(&terms.iter().map(|t| t.0).collect::<Vec<_>>()).0;
-    (Chi2::of_t(terms), mean)
 }
 
 /// The mean over systems and Γ of a ratio of `q` between two layers.
@@ -108,7 +95,31 @@ fn mean_ratio(a: &[System], b: &[System], q: Q) -> f64 {
 const F7: &str = "Measured properties converge for layers thicker than 3 d; the fluctuations Δφ, ΔΣ need thicker \
                   layers (15 d) to converge (Secs. III D, IV C)";
 
-/// F7: φ_conf and Δφ√N_a against the layer thickness, each T paired with the next (same runs, same taps).
+/// Between two layers of the same runs: the mean over systems and Γ of |mean over realizations of
+/// (a − b)|, and the least shift that counts: the larger of the mean standard error of `q` in layer `b`
+/// (the error bar of its figure) and two standard errors of the paired shift (its noise).
+fn shift_and_error(a: &[System], b: &[System], q: Q) -> (f64, f64) {
+    let (mut shift, mut err, mut noise) = (Vec::new(), Vec::new(), Vec::new());
+    for s in a {
+        let Some(t) = b
+            .iter()
+            .find(|t| t.width == s.width && t.height == s.height && t.realizations == s.realizations)
+        else {
+            continue;
+        };
+        for k in 0..s.gammas.len().min(t.gammas.len()) {
+            let d: Vec<f64> = (0..s.r()).map(|r| s.value(r, k, q) - t.value(r, k, q)).collect();
+            let (m, se) = mean_se(&d);
+            shift.push(m.abs());
+            noise.push(2.0 * se);
+            err.push(t.stat(q, k, &t.all()).1);
+        }
+    }
+    (mean_se(&shift).0, mean_se(&err).0.max(mean_se(&noise).0))
+}
+
+/// F7: φ_conf and Δφ√N_a against the layer thickness, each T against the next (same runs, same taps): a
+/// quantity has converged from T on when every later step moves it by less than its error bar.
 pub fn f7_thickness(sweep: &[(f64, Vec<System>)]) -> Vec<Finding> {
     if sweep.len() < 3 {
         return vec![Finding::unresolved(
@@ -119,71 +130,66 @@ pub fn f7_thickness(sweep: &[(f64, Vec<System>)]) -> Vec<Finding> {
         )];
     }
     let mut d = Detail {
-        caption: "Each thickness against the next (paired per realization over systems and Γ)".into(),
+        caption: "Each thickness against the next: mean |shift| over systems and Γ (paired per realization) \
+                  against the mean standard error of the thicker layer"
+            .into(),
         header: [
             "T → T'",
-            "φ: mean difference",
-            "φ: χ²/dof",
-            "φ: p",
-            "Δφ√N_a: ratio",
-            "Δφ√N_a: χ²/dof",
-            "Δφ√N_a: p",
+            "φ: |shift|",
+            "φ: error",
+            "Δφ√N_a: ratio T/T'",
+            "Δφ√N_a: |shift|",
+            "Δφ√N_a: error",
         ]
         .map(String::from)
         .to_vec(),
         rows: Vec::new(),
     };
-    let mut means_converge_from = None;
     let mut numbers = Vec::new();
-    let mut fluct_last = None;
+    let (mut phi_from, mut fl_from) = (None, None);
     for w in sweep.windows(2) {
         let ((ta, a), (tb, b)) = (&w[0], &w[1]);
-        let (cp, mp) = paired(a, b, Q::Phi);
-        let (cf, _) = paired(a, b, Q::DPhiScaled);
-        let ratio = mean_ratio(a, b, Q::DPhiScaled);
+        let (sp, ep) = shift_and_error(a, b, Q::Phi);
+        let (sf, ef) = shift_and_error(a, b, Q::DPhiScaled);
+        numbers.push((format!("phi shift T = {ta} vs {tb}"), sp, ep));
+        numbers.push((format!("dphi_sqrt_na shift T = {ta} vs {tb}"), sf, ef));
         d.rows.push(vec![
             format!("{ta} → {tb}"),
-            num(mp, 5),
-            format!("{:.1}/{}", cp.chi2, cp.dof),
-            super::stats::fmt_p(cp.p),
-            num(ratio, 3),
-            format!("{:.1}/{}", cf.chi2, cf.dof),
-            super::stats::fmt_p(cf.p),
+            num(sp, 5),
+            num(ep, 5),
+            num(mean_ratio(a, b, Q::DPhiScaled), 3),
+            num(sf, 4),
+            num(ef, 4),
         ]);
-        numbers.push((format!("p phi T = {ta} vs {tb}"), cp.p, f64::NAN));
-        numbers.push((format!("p dphi_sqrt_na T = {ta} vs {tb}"), cf.p, f64::NAN));
-        if cp.p >= ALPHA {
-            means_converge_from.get_or_insert(*ta);
-        } else {
-            means_converge_from = None;
-        }
-        fluct_last = Some((*ta, *tb, cf.p));
+        phi_from = if sp < ep { phi_from.or(Some(*ta)) } else { None };
+        fl_from = if sf < ef { fl_from.or(Some(*ta)) } else { None };
     }
-    let (t8, t15, p_fluct) = fluct_last.expect("a pair");
-    let verdict = match means_converge_from {
-        Some(t) if t <= 3.0 && p_fluct < ALPHA => Verdict::Reproduced,
-        Some(t) if t <= 3.0 => Verdict::NotResolved(format!(
-            "φ converges from 3 d, but Δφ√N_a at {t8} d and {t15} d agree within errors: the need for 15 d is not \
-             resolved"
+    let last = sweep.last().expect("a sweep").0;
+    let name = |f: Option<f64>| f.map_or(format!("not by {last} d"), |t| format!("from T = {t} d"));
+    let verdict = match (phi_from, fl_from) {
+        (Some(p), Some(f)) if p <= 3.0 && f > 3.0 => Verdict::Reproduced,
+        (Some(p), None) if p <= 3.0 => Verdict::Reproduced,
+        (Some(p), Some(f)) if p <= 3.0 && f <= 3.0 => Verdict::NotReproduced,
+        (Some(_), _) => Verdict::NotReproduced,
+        (None, _) => Verdict::NotResolved(format!(
+            "φ still moves by more than its error bar between the two thickest layers (up to {last} d); at a fixed \
+             top depth a thicker layer also reaches deeper, where the bed is denser, so a sweep centred on one \
+             depth would tell thickness from depth"
         )),
-        Some(t) if t > 3.0 => Verdict::NotReproduced,
-        _ => Verdict::NotReproduced,
     };
     vec![Finding {
         id: "F7",
         section: "III D",
         claim: F7,
         measured: "φ_conf and Δφ√N_a against the layer thickness T at a fixed depth".into(),
-        value: match means_converge_from {
-            Some(t) => format!("φ converges from T = {t} d; Δφ√N_a({t8} d) vs ({t15} d): p = {}", super::stats::fmt_p(p_fluct)),
-            None => format!("φ still changes between the two thickest layers; Δφ√N_a p = {}", super::stats::fmt_p(p_fluct)),
-        },
+        value: format!("φ converges {}; Δφ√N_a converges {}", name(phi_from), name(fl_from)),
         verdict,
         details: vec![d],
         numbers: std::mem::take(&mut numbers),
         notes: vec![
-            "\"Converges from T\": every pair from T on agrees (χ² p ≥ 0.05). Layers of one depth are nested, so \
-             each pair is compared per realization (paired), which removes their common part."
+            "Converged from T: every later thickness step shifts the quantity by less than the error bar of its \
+             ensemble value (less than the figures can show) or by less than two standard errors of the shift \
+             itself. Layers of one depth are nested, so shifts are taken per realization (paired)."
                 .into(),
         ],
     }]

@@ -1,0 +1,402 @@
+//! The benchmarks on the command line: `tapas bench`, `bench-chain`, `bench-lammps`, `levers`.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+
+use crate::perf::bench;
+
+/// Flags of `tapas bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Steps timed per case.
+    #[arg(long, default_value_t = 20_000)]
+    pub steps: u64,
+    /// Cap on the settling steps of each prepared pack.
+    #[arg(long, default_value_t = 400_000)]
+    pub settle_cap: u64,
+    /// Only the N = 546 systems (skips N = 2132).
+    #[arg(long)]
+    pub quick: bool,
+}
+
+/// Flags of `tapas bench-chain`.
+#[derive(Debug, Args)]
+pub struct BenchChainArgs {
+    /// Where the benchmark campaign is written (reused when complete).
+    #[arg(long, default_value = "target/bench-chain")]
+    pub dir: PathBuf,
+    /// Runs in the campaign.
+    #[arg(long, default_value_t = 10)]
+    pub runs: usize,
+    /// Configurations per run.
+    #[arg(long, default_value_t = 1000)]
+    pub configs: usize,
+    /// Grains per configuration.
+    #[arg(long, default_value_t = 2000)]
+    pub grains: usize,
+    /// Cell width (d).
+    #[arg(long, default_value_t = 53.3)]
+    pub width: f64,
+    /// Thread counts timed, side by side.
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    pub threads: Vec<usize>,
+}
+
+/// Flags of `tapas bench-lammps`.
+#[derive(Debug, Args)]
+pub struct BenchLammpsArgs {
+    /// The LAMMPS binary (Debian package `lammps`).
+    #[arg(long, default_value = "lmp")]
+    pub lmp: PathBuf,
+    /// Systems as N:L.
+    #[arg(long, value_delimiter = ',', default_value = "546:27.3,2132:53.3")]
+    pub systems: Vec<String>,
+    /// Γ values, descending.
+    #[arg(long, value_delimiter = ',', default_value = "16,6")]
+    pub gammas: Vec<f64>,
+    /// Taps per Γ.
+    #[arg(long, default_value_t = 2)]
+    pub taps: u32,
+    /// Seed of the prepared pack.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Leave out the lines of tapas with the settle of `pipelines/paper.toml` (translational KE < 1e-5,
+    /// ballistic flight, the step 3.5e-4 once the bed has landed), with and without predicted velocities.
+    #[arg(long)]
+    pub no_fast: bool,
+    /// Leave out the lines of tapas with that settle and predicted velocities (`[model]
+    /// predicted_velocity`) at δt 2e-4 and at δt 3.5e-4.
+    #[arg(long)]
+    pub no_predicted: bool,
+    /// Runs at a time (LAMMPS and tapas side by side; each serial and timed in CPU seconds).
+    #[arg(long, default_value_t = 2)]
+    pub jobs: usize,
+    /// Working directory of the LAMMPS runs.
+    #[arg(long, default_value = "target/bench-lammps")]
+    pub dir: PathBuf,
+    /// Also write the table to this file (atomically).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Flags of `tapas levers`.
+#[derive(Debug, Args)]
+pub struct LeversArgs {
+    /// Cell width L (d).
+    #[arg(long, default_value_t = 13.3)]
+    pub width: f64,
+    /// Nominal height h (N = ceil(h L)).
+    #[arg(long, default_value_t = 20)]
+    pub height: u32,
+    /// Γ values, descending.
+    #[arg(long, value_delimiter = ',', default_value = "16,6")]
+    pub gammas: Vec<f64>,
+    /// Taps per Γ that are averaged.
+    #[arg(long, default_value_t = 40)]
+    pub taps: u32,
+    /// Taps per Γ discarded first.
+    #[arg(long, default_value_t = 5)]
+    pub warmup: u32,
+    /// Seeds of the initial placement: each is a whole independent repetition, pooled in the report.
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    pub seeds: Vec<u64>,
+    /// Layer depth D below the surface.
+    #[arg(long, default_value_t = 10.0)]
+    pub depth: f64,
+    /// Layer thickness T.
+    #[arg(long, default_value_t = 3.0)]
+    pub thickness: f64,
+    /// Only the paired settle levers (no separate chains for dt, skin and the model).
+    #[arg(long)]
+    pub no_chains: bool,
+    /// Only the levers whose names contain one of these strings (the reference always runs), e.g. `dt`;
+    /// `=NAME` keeps only the lever named exactly NAME (`=dt 2e-4`: the chain, not the settle step).
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<String>,
+    /// Only the single-collision table: restitution and friction of one collision against the time step,
+    /// averaged over this many phases of the first contact (a few seconds; no taps).
+    #[arg(long, value_name = "PHASES")]
+    pub collisions: Option<usize>,
+    /// With `--collisions`: the contact law sees predicted velocities (`[model] predicted_velocity`).
+    #[arg(long, requires = "collisions")]
+    pub predicted_velocity: bool,
+    /// Tasks at a time (each single-threaded, timed in CPU seconds).
+    #[arg(long, default_value_t = 2)]
+    pub jobs: usize,
+    /// Keep each seed's chains in this directory and reuse them in later runs with the same settings,
+    /// each once its first tap, run again, reproduces it bit for bit: every chain lever, and the reference
+    /// when it is the one settle lever (e.g. with `--only` naming chain levers alone).
+    #[arg(long, value_name = "DIR")]
+    pub cache: Option<PathBuf>,
+    /// Also write the report to this file (atomically).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+pub(super) fn run_bench(a: &BenchArgs) -> anyhow::Result<()> {
+    let mut systems = bench::default_systems();
+    if a.quick {
+        systems.retain(|s| s.n < 1000);
+    }
+    eprintln!("{}", bench::header());
+    let rows = bench::run(&systems, a.steps, a.settle_cap, |line| eprintln!("{line}"))?;
+    println!("{}", bench::header());
+    for r in &rows {
+        println!("{}", bench::format_row(r));
+    }
+    for pair in rows.chunks(2) {
+        if let [one, two] = pair {
+            println!(
+                "{:<20} {:<10} 2 threads / 1 thread = {:.2}",
+                one.system,
+                one.phase,
+                two.particle_steps_per_s / one.particle_steps_per_s
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Prints a report and, with `--out`, writes it there too (atomically).
+fn print_and_save(text: &str, out: Option<&std::path::Path>) -> anyhow::Result<()> {
+    print!("{text}");
+    if let Some(out) = out {
+        crate::run::atomic_write(out, text.as_bytes())?;
+    }
+    Ok(())
+}
+
+pub(super) fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
+    use crate::perf::bench_lammps::{BenchSystem, lammps_taps, prepared, table, tapas_taps, work_dir};
+    use crate::sim::pack::StaticCriterion;
+    let mut systems = Vec::new();
+    for s in &a.systems {
+        let bad = || crate::Error::Parameter {
+            name: "--systems".into(),
+            value: s.clone(),
+            allowed: "N:L, e.g. 546:27.3".into(),
+        };
+        let (n, l) = s.split_once(':').ok_or_else(bad)?;
+        systems.push(BenchSystem {
+            n: n.trim().parse().map_err(|_| bad())?,
+            width: l.trim().parse().map_err(|_| bad())?,
+        });
+    }
+    // The settle of `pipelines/paper.toml` (docs/speed-vs-error.md: each part within error).
+    let fast = StaticCriterion::paper();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.jobs.max(1))
+        .build()?;
+    let mut rows = Vec::new();
+    for sys in systems {
+        eprintln!("N = {}, L = {}: preparing the pack", sys.n, sys.width);
+        let engine = prepared(sys, a.seed)?;
+        let dir = work_dir(&a.dir, sys);
+        let plain = engine.params().clone();
+        let jumps = crate::perf::levers::paper_settle_model(plain.clone());
+        let predicted = crate::perf::levers::predicted_at_2e4(jumps.clone());
+        let coarse = crate::perf::levers::predicted_at(jumps.clone(), fast.settle_dt);
+        let reference = StaticCriterion::default();
+        let mut variants = vec![(plain, reference, "tapas")];
+        if !a.no_fast {
+            variants.push((
+                jumps,
+                fast,
+                "tapas, paper.toml settle: translational KE < 1e-5, ballistic flight (cell and grains), step 3.5e-4 below KE 1e-2",
+            ));
+            if !a.no_predicted {
+                variants.push((
+                    predicted,
+                    fast,
+                    "tapas, paper.toml settle and predicted velocities at δt 2e-4",
+                ));
+                variants.push((
+                    coarse,
+                    fast,
+                    "tapas, paper.toml settle and predicted velocities at δt 3.5e-4",
+                ));
+            }
+        }
+        // LAMMPS on one worker, the tapas lines on the others (one after another with 2 jobs).
+        let (lmp, ours) = pool.install(|| {
+            rayon::join(
+                || lammps_taps(&a.lmp, &engine, &a.gammas, a.taps, &dir),
+                || {
+                    use rayon::prelude::*;
+                    variants
+                        .par_iter()
+                        .map(|(params, c, label)| tapas_taps(&engine, params, &a.gammas, a.taps, c, label))
+                        .collect::<Vec<_>>()
+                },
+            )
+        });
+        let mut codes = vec![lmp?];
+        for r in ours {
+            codes.push(r?);
+        }
+        rows.push((sys, codes));
+        eprint!("{}", table(&rows));
+    }
+    let text = format!(
+        "{}\nΓ = {:?}, {} taps per Γ from the same prepared pack, seed {}; each code serial, {} at a time; \
+         CPU seconds (LAMMPS: of the child process; tapas: of its thread).\n",
+        table(&rows),
+        a.gammas,
+        a.taps,
+        a.seed,
+        a.jobs
+    );
+    print_and_save(&text, a.out.as_deref())
+}
+
+pub(super) fn run_levers(a: &LeversArgs) -> anyhow::Result<()> {
+    use crate::perf::levers::{LeversParams, default_chains, default_settles, measure, report};
+    let layer = crate::analysis::layer::LayerParams {
+        depth: a.depth,
+        thickness: a.thickness,
+        ..Default::default()
+    };
+    layer.validate()?;
+    if let Some(phases) = a.collisions {
+        return run_collisions(a, phases);
+    }
+    let keep = |name: &str| {
+        a.only.is_empty()
+            || a.only.iter().any(|o| match o.strip_prefix('=') {
+                Some(exact) => name == exact,
+                None => name.contains(o.as_str()),
+            })
+    };
+    let p = LeversParams {
+        width: a.width,
+        height: a.height,
+        gammas: a.gammas.clone(),
+        taps_per_gamma: a.taps,
+        warmup: a.warmup,
+        seeds: a.seeds.clone(),
+        layer,
+        settles: default_settles()
+            .into_iter()
+            .enumerate()
+            .filter(|(k, v)| *k == 0 || keep(&v.name))
+            .map(|(_, v)| v)
+            .collect(),
+        chains: if a.no_chains {
+            Vec::new()
+        } else {
+            default_chains().into_iter().filter(|v| keep(&v.name)).collect()
+        },
+        max_settle_steps: crate::run::config::TapConfig::default().max_settle_steps,
+        cache: a.cache.clone(),
+    };
+    let t0 = Instant::now();
+    let m = measure(&p, a.jobs, |l| {
+        eprintln!("[{:.0} s] {l}", t0.elapsed().as_secs_f64())
+    })?;
+    let text = format!(
+        "{}\n(tapas {} levers, {:.0} s wall on {} jobs)\n",
+        report(&p, &m),
+        env!("CARGO_PKG_VERSION"),
+        t0.elapsed().as_secs_f64(),
+        a.jobs
+    );
+    print_and_save(&text, a.out.as_deref())
+}
+
+/// The time steps of the collision table: the model's limit (20 steps per contact) down to 1/8 of the
+/// paper's step.
+const COLLISION_DTS: [f64; 6] = [3.5e-4, 2e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5];
+
+pub(super) fn run_collisions(a: &LeversArgs, phases: usize) -> anyhow::Result<()> {
+    if phases == 0 {
+        anyhow::bail!("--collisions: the number of phases must be at least 1");
+    }
+    let t0 = Instant::now();
+    let base = crate::sim::Params {
+        predicted_velocity: a.predicted_velocity,
+        ..Default::default()
+    };
+    let text = format!(
+        "{}\n(tapas {} levers --collisions {phases}{}, {:.2} s)\n",
+        crate::sim::collision::collision_table(&base, &COLLISION_DTS, phases)?,
+        env!("CARGO_PKG_VERSION"),
+        if a.predicted_velocity {
+            " --predicted-velocity"
+        } else {
+            ""
+        },
+        t0.elapsed().as_secs_f64()
+    );
+    print_and_save(&text, a.out.as_deref())
+}
+
+pub(super) fn run_bench_chain(a: &BenchChainArgs) -> anyhow::Result<()> {
+    use crate::analysis::voronoi::{bench_points, cell_areas, delaunay_only};
+    use crate::perf::bench_chain::{ChainSize, prepare, time_stages};
+    let size = ChainSize {
+        runs: a.runs,
+        configs: a.configs,
+        grains: a.grains,
+        width: a.width,
+    };
+    let made = prepare(&a.dir, &size, &mut |l| eprintln!("{l}"))?;
+    if made > 0.0 {
+        eprintln!("campaign written in {made:.1} s");
+    }
+    // Voronoi of 100 000 points on one core: best of 3.
+    let pts = bench_points(100_000, 3);
+    let ids: Vec<u32> = (0..pts.len() as u32).collect();
+    let (mut best, mut spade_only) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..3 {
+        let t0 = Instant::now();
+        std::hint::black_box(delaunay_only(&ids, &pts)?);
+        spade_only = spade_only.min(t0.elapsed().as_secs_f64());
+        let t0 = Instant::now();
+        let cells = cell_areas(&ids, &pts)?;
+        best = best.min(t0.elapsed().as_secs_f64());
+        std::hint::black_box(cells);
+    }
+    let total = a.runs * a.configs;
+    println!(
+        "chain over {} runs × {} configurations × {} grains = {total} configurations",
+        a.runs, a.configs, a.grains
+    );
+    println!(
+        "{:<12} {:>7} {:>9} {:>12}",
+        "stage", "threads", "seconds", "configs/s"
+    );
+    let mut sums = Vec::new();
+    for &t in &a.threads {
+        let times = time_stages(&a.dir, t)?;
+        let mut sum = 0.0;
+        for s in &times {
+            println!(
+                "{:<12} {:>7} {:>9.2} {:>12.0}",
+                s.stage,
+                s.threads,
+                s.seconds,
+                total as f64 / s.seconds
+            );
+            sum += s.seconds;
+        }
+        println!(
+            "{:<12} {:>7} {:>9.2} {:>12.0}",
+            "chain",
+            t,
+            sum,
+            total as f64 / sum
+        );
+        sums.push((t, sum));
+    }
+    if let [(t1, s1), (t2, s2), ..] = sums[..] {
+        println!("chain speed-up {t2} threads / {t1} thread(s) = {:.2}", s1 / s2);
+    }
+    println!(
+        "voronoi 100000 points, 1 thread: {best:.3} s (best of 3); spade's Delaunay alone {spade_only:.3} s, \
+         cell areas {:.3} s",
+        best - spade_only
+    );
+    Ok(())
+}

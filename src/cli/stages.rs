@@ -1,0 +1,131 @@
+//! The per-run analysis stages on the command line: surface, layer, voronoi, stress, observables, each
+//! over a run directory or every complete run of a campaign tree, runs in parallel.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::Args;
+
+use crate::analysis::layer::LayerParams;
+use crate::analysis::stages::{find_runs, layer_run, observables_run, stress_run, surface_run, voronoi_run};
+use crate::analysis::surface::SurfaceParams;
+
+/// A run directory or a campaign tree (every complete run below it is processed).
+#[derive(Debug, Args)]
+pub struct PathArg {
+    /// Run directory or campaign tree.
+    pub path: PathBuf,
+}
+
+/// Flags of `tapas surface`.
+#[derive(Debug, Args)]
+pub struct SurfaceArgs {
+    /// Run directory or campaign tree.
+    pub path: PathBuf,
+    /// Largest grid spacing of the profile [d].
+    #[arg(long, default_value_t = 0.25)]
+    pub dx: f64,
+    /// Running-median window [d] (removes one-grain holes and lone grains on top).
+    #[arg(long, default_value_t = 3.0)]
+    pub median_width: f64,
+    /// Moving-average window [d].
+    #[arg(long, default_value_t = 2.0)]
+    pub smooth_width: f64,
+}
+
+/// Flags of `tapas layer`.
+#[derive(Debug, Args)]
+pub struct LayerArgs {
+    /// Run directory or campaign tree.
+    pub path: PathBuf,
+    /// Depth D of the layer's top below the free surface [d].
+    #[arg(long, default_value_t = 10.0)]
+    pub depth: f64,
+    /// Thickness T [d] (the paper: 3; 15 for fluctuations).
+    #[arg(long, default_value_t = 3.0)]
+    pub thickness: f64,
+    /// Minimum distance of a layer grain's centre from the side walls [d].
+    #[arg(long, default_value_t = 2.0)]
+    pub wall_margin: f64,
+    /// A horizontal band: depth below the configuration's mean surface height, not the local surface
+    /// (the paper's Sec. III D comparison; default name D…_T…_M…_flat; needs profile.parquet).
+    #[arg(long)]
+    pub flat: bool,
+    /// Least height of a layer grain's centre above the base [d] (default 0; name suffix _B…).
+    #[arg(long, default_value_t = 0.0)]
+    pub base_margin: f64,
+    /// Name of this layer definition (default from the parameters, e.g. D10_T3_M2).
+    #[arg(long)]
+    pub name: Option<String>,
+}
+
+/// A path and the layer definition to use.
+#[derive(Debug, Args)]
+pub struct LayerRef {
+    /// Run directory or campaign tree.
+    pub path: PathBuf,
+    /// Layer definition name (as written by `tapas layer`).
+    #[arg(long, default_value = "D10_T3_M2")]
+    pub layer: String,
+}
+
+/// Runs `f` on every complete run under `path`, runs in parallel (rayon), printing one line per run;
+/// the first error in run order is returned.
+fn each_run(path: &Path, stage: &str, f: impl Fn(&Path) -> crate::Result<()> + Sync) -> anyhow::Result<()> {
+    use rayon::prelude::*;
+    let t0 = Instant::now();
+    let runs = find_runs(path)?;
+    let results: Vec<crate::Result<()>> = runs
+        .par_iter()
+        .map(|dir| {
+            let t = Instant::now();
+            let r = f(dir);
+            if r.is_ok() {
+                eprintln!("{stage}: {} ({:.2} s)", dir.display(), t.elapsed().as_secs_f64());
+            }
+            r
+        })
+        .collect();
+    results.into_iter().collect::<crate::Result<Vec<()>>>()?;
+    eprintln!(
+        "{stage}: {} run(s) in {:.2} s",
+        runs.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+pub(super) fn stage_surface(a: &SurfaceArgs) -> anyhow::Result<()> {
+    let p = SurfaceParams {
+        dx: a.dx,
+        median_width: a.median_width,
+        smooth_width: a.smooth_width,
+    };
+    p.validate()?;
+    each_run(&a.path, "surface", |dir| surface_run(dir, &p))
+}
+
+pub(super) fn stage_layer(a: &LayerArgs) -> anyhow::Result<()> {
+    let p = LayerParams {
+        depth: a.depth,
+        thickness: a.thickness,
+        wall_margin: a.wall_margin,
+        flat: a.flat,
+        base_margin: a.base_margin,
+    };
+    p.validate()?;
+    let name = a.name.clone().unwrap_or_else(|| p.default_name());
+    each_run(&a.path, "layer", |dir| layer_run(dir, &p, &name))
+}
+
+pub(super) fn stage_voronoi(a: &LayerRef) -> anyhow::Result<()> {
+    each_run(&a.path, "voronoi", |dir| voronoi_run(dir, &a.layer))
+}
+
+pub(super) fn stage_stress(a: &PathArg) -> anyhow::Result<()> {
+    each_run(&a.path, "stress", stress_run)
+}
+
+pub(super) fn stage_observables(a: &LayerRef) -> anyhow::Result<()> {
+    each_run(&a.path, "observables", |dir| observables_run(dir, &a.layer))
+}
