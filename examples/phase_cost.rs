@@ -33,7 +33,7 @@ fn main() {
             params.dt = 2e-4;
             params.predicted_velocity = true;
         }
-        c = StaticCriterion::paper();
+        c = StaticCriterion::campaign();
         e = tapas::sim::Engine::from_snapshot(params.clone(), &e.snapshot(), 1).unwrap();
     }
     let tap = TapConfig::default();

@@ -25,7 +25,7 @@ fn params(dir: &Path) -> LeversParams {
         // The campaign's settle as the reference: the cheapest that reaches rest.
         settles: vec![SettleVariant {
             name: "paper".into(),
-            criterion: StaticCriterion::paper(),
+            criterion: StaticCriterion::campaign(),
             ballistic: true,
             ballistic_grains: true,
         }],

@@ -1,4 +1,4 @@
-//! The campaign settle is defined once (`StaticCriterion::paper()` with ballistic flight): the campaign
+//! The campaign settle is defined once (`StaticCriterion::campaign()` with ballistic flight): the campaign
 //! files that claim to use it must say exactly that, so a change to one is caught in the others.
 
 use tapas::run::campaign::CampaignConfig;
@@ -16,7 +16,7 @@ fn campaign(file: &str) -> CampaignConfig {
 fn paper_and_findings_campaigns_use_the_defined_settle() {
     for file in ["paper.toml", "findings.toml"] {
         let c = campaign(file);
-        assert_eq!(c.run.static_criterion, StaticCriterion::paper(), "{file}");
+        assert_eq!(c.run.static_criterion, StaticCriterion::campaign(), "{file}");
         assert!(c.run.model.ballistic && c.run.model.ballistic_grains, "{file}");
         // The paper's integration step: the predicted-velocity opt-in is not on.
         assert_eq!(c.run.model.dt, 1e-4, "{file}");

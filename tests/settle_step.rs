@@ -116,13 +116,13 @@ fn paper_campaign() -> tapas::run::campaign::CampaignConfig {
 
 #[test]
 fn the_paper_campaign_settles_as_static_criterion_paper() {
-    // `tapas bench-lammps` and `tapas levers` time `StaticCriterion::paper()` as the campaign's settle, so
+    // `tapas bench-lammps` and `tapas levers` time `StaticCriterion::campaign()` as the campaign's settle, so
     // the two must not drift apart.
     let c = paper_campaign();
-    assert_eq!(c.run.static_criterion, StaticCriterion::paper());
+    assert_eq!(c.run.static_criterion, StaticCriterion::campaign());
     assert!(c.run.model.ballistic && c.run.model.ballistic_grains);
     // Its coarse step starts on a landed bed, and the criterion is the translational one at 1e-5.
-    let p = StaticCriterion::paper();
+    let p = StaticCriterion::campaign();
     assert_eq!((p.settle_dt, p.settle_dt_below), (3.5e-4, 1e-2));
     assert_eq!((p.include_rotation, p.ke_threshold), (false, 1e-5));
 }

@@ -185,7 +185,7 @@ pub(super) fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
         });
     }
     // The settle of `pipelines/paper.toml` (docs/speed-vs-error.md: each part within error).
-    let fast = StaticCriterion::paper();
+    let fast = StaticCriterion::campaign();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.jobs.max(1))
         .build()?;

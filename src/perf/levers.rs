@@ -80,7 +80,7 @@ pub fn observe(engine: &Engine, layer: &LayerParams) -> Result<Obs> {
 }
 
 /// `params` with the model switches of the `pipelines/paper.toml` settle: ballistic flight of the cell and
-/// of each grain without neighbours (its criterion is `StaticCriterion::paper()`).
+/// of each grain without neighbours (its criterion is `StaticCriterion::campaign()`).
 pub fn paper_settle_model(params: Params) -> Params {
     Params {
         ballistic: true,
@@ -167,7 +167,7 @@ impl LeversParams {
 /// ballistic flight (whole cell, and per grain), translational only with ballistic flight (with threshold
 /// 1e-6 and 1e-5), sleeping grains (three rules, and on top of the `paper.toml` settle), a coarse settle
 /// step (two steps, three thresholds, on top of the earlier `paper.toml` settle, and that settle as it is
-/// now, `StaticCriterion::paper()`), a force-balance criterion (two tolerances), and the drag.
+/// now, `StaticCriterion::campaign()`), a force-balance criterion (two tolerances), and the drag.
 pub fn default_settles() -> Vec<SettleVariant> {
     let r = StaticCriterion::default();
     let variant =
@@ -264,7 +264,7 @@ pub fn default_settles() -> Vec<SettleVariant> {
         ),
         per_grain(
             "translational only, KE 1e-5 + ballistic per grain + settle dt 3.5e-4 below KE 1e-2 (paper.toml)",
-            StaticCriterion::paper(),
+            StaticCriterion::campaign(),
         ),
         mk(
             "drag 5 below KE 1e-3",
@@ -292,7 +292,7 @@ pub fn default_chains() -> Vec<ChainVariant> {
     let paper = ChainVariant {
         name: "paper.toml settle".into(),
         params: paper_settle_model(p.clone()),
-        criterion: StaticCriterion::paper(),
+        criterion: StaticCriterion::campaign(),
     };
     vec![
         mk(

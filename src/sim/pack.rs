@@ -188,7 +188,7 @@ impl StaticCriterion {
     /// reference (docs/speed-vs-error.md). Translational energy alone, threshold 1e-5, and the step 3.5e-4
     /// once the landed bed's translational energy per grain is below 1e-2. (The campaign also turns on
     /// ballistic flight, `Params::ballistic` and `ballistic_grains`, which are model settings.)
-    pub fn paper() -> Self {
+    pub fn campaign() -> Self {
         StaticCriterion {
             include_rotation: false,
             ke_threshold: 1e-5,
