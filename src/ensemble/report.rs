@@ -141,10 +141,26 @@ fn html_escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
-/// Inline Markdown of the report's cells: `**bold**` and `*italic*` become tags; the rest is escaped.
+/// Inline Markdown of the report's cells: `**bold**` and `` `code` `` become tags; the rest is escaped.
 fn inline(s: &str) -> String {
-    let mut out = String::new();
     let e = html_escape(s);
+    // Backticks in pairs become code spans; an odd count is left as written.
+    let coded = if e.matches('`').count().is_multiple_of(2) {
+        e.split('`')
+            .enumerate()
+            .map(|(k, part)| {
+                if k % 2 == 1 {
+                    format!("<code>{part}</code>")
+                } else {
+                    part.to_string()
+                }
+            })
+            .collect::<String>()
+    } else {
+        e.clone()
+    };
+    let mut out = String::new();
+    let e = coded;
     let mut bold = false;
     let mut rest = e.as_str();
     while let Some(k) = rest.find("**") {
