@@ -125,8 +125,11 @@ fn campaign_text(systems: &[System], run_toml: &str, k_avg: u32, layer: &str, fl
         .join("; ");
     let f = |k: &str| get("static", k).map_or("(default)".into(), |v| v.to_string());
     let model = |k: &str| get("model", k).map_or("(default)".into(), |v| v.to_string());
-    let paper_settle =
-        f("include_rotation") == "false" && f("ke_threshold") == "1e-5" && f("settle_dt") == "0.00035";
+    let float = |k: &str| get("static", k).and_then(|v| v.as_float());
+    let paper_settle = f("include_rotation") == "false"
+        && float("ke_threshold") == Some(1e-5)
+        && float("settle_dt") == Some(3.5e-4)
+        && float("settle_dt_below") == Some(1e-2);
     let predicted = model("predicted_velocity") == "true";
     let bias = if paper_settle && !predicted {
         "This is the settle of `pipelines/paper.toml`. Measured as a chain against the reference criterion (36 seeds × \
