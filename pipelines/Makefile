@@ -46,10 +46,12 @@ findings:
 FINDINGS_FIGS := $(OUT)/findings/figures-D10_T3_M2_B2-D10_T15_M2_B2
 findings-docs:
 	mkdir -p $(ROOT)/docs/findings/figures $(ROOT)/docs/findings/tables
-	cp $(FINDINGS_FIGS)/*.png $(FINDINGS_FIGS)/*.svg $(ROOT)/docs/findings/figures/
+	rm -f $(ROOT)/docs/findings/figures/*
+	cp $(FINDINGS_FIGS)/*.svg $(ROOT)/docs/findings/figures/
 	cp $(OUT)/findings/tree/*.parquet $(OUT)/findings/tree/*.txt $(ROOT)/docs/findings/tables/
 	$(TAPAS) report $(OUT)/findings/tree --layer D10_T3_M2_B2 --fluct-layer D10_T15_M2_B2 --k-avg 5 \
 	  --figures $(ROOT)/docs/findings/figures --out $(ROOT)/docs/findings
+	rm -f $(ROOT)/docs/findings/figures/*.png
 
 paper:
 	$(MAKE) -j$(JOBS) campaign CAMPAIGN=paper.toml NAME=paper DEPTH=10 THICKNESS=3 FDEPTH=10 FTHICKNESS=15 K_AVG=100

@@ -230,7 +230,7 @@ fn report_on_the_sample() {
         );
     }
     let html = std::fs::read_to_string(figs.join("report.html")).unwrap();
-    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 12);
+    assert_eq!(html.matches("src=\"data:image/svg+xml;base64,").count(), 12);
     assert!(
         !html.contains("http://") && !html.contains("https://"),
         "the page must not need the network"

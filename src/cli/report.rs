@@ -225,7 +225,7 @@ pub fn run(a: &ReportArgs) -> anyhow::Result<()> {
     let run_toml = read_run_info(&runs[0])?.text;
     let figures: Vec<(String, String)> = FIGURES
         .iter()
-        .filter(|(stem, _)| figures_dir.join(format!("{stem}.png")).is_file())
+        .filter(|(stem, _)| figures_dir.join(format!("{stem}.svg")).is_file())
         .map(|(s, c)| (s.to_string(), c.to_string()))
         .collect();
     let name = tree
