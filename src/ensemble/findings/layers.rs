@@ -131,18 +131,12 @@ pub fn f7_thickness(sweep: &[(f64, Vec<System>)]) -> Vec<Finding> {
     }
     let mut d = Detail {
         caption: "Each thickness against the next: mean |shift| over systems and Γ (paired per realization) \
-                  against the mean standard error of the thicker layer"
+                  against the least shift that counts (the error bar of the thicker layer, or two standard errors \
+                  of the shift if larger)"
             .into(),
-        header: [
-            "T → T'",
-            "φ: |shift|",
-            "φ: error",
-            "Δφ√N_a: ratio T/T'",
-            "Δφ√N_a: |shift|",
-            "Δφ√N_a: error",
-        ]
-        .map(String::from)
-        .to_vec(),
+        header: ["T → T'", "φ: |shift|", "φ: least", "Δφ√N_a: ratio T/T'", "Δφ√N_a: |shift|", "Δφ√N_a: least"]
+            .map(String::from)
+            .to_vec(),
         rows: Vec::new(),
     };
     let mut numbers = Vec::new();
@@ -166,10 +160,19 @@ pub fn f7_thickness(sweep: &[(f64, Vec<System>)]) -> Vec<Finding> {
     }
     let last = sweep.last().expect("a sweep").0;
     let name = |f: Option<f64>| f.map_or(format!("not by {last} d"), |t| format!("from T = {t} d"));
+    let ratios: Vec<f64> = sweep
+        .windows(2)
+        .map(|w| mean_ratio(&w[0].1, &w[1].1, Q::DPhiScaled))
+        .collect();
     let verdict = match (phi_from, fl_from) {
         (Some(p), Some(f)) if p <= 3.0 && f > 3.0 => Verdict::Reproduced,
         (Some(p), None) if p <= 3.0 => Verdict::Reproduced,
-        (Some(p), Some(f)) if p <= 3.0 && f <= 3.0 => Verdict::NotReproduced,
+        (Some(p), Some(f)) if p <= 3.0 => Verdict::NotResolved(format!(
+            "φ converges from {p} d as the paper says, but Δφ√N_a moves by less than its error bar from {f} d on, \
+             so the thicker layer the fluctuations need is not resolved; the ratios T/T' run {}–{}",
+            num(ratios.iter().copied().fold(f64::MAX, f64::min), 2),
+            num(ratios.iter().copied().fold(f64::MIN, f64::max), 2)
+        )),
         (Some(_), _) => Verdict::NotReproduced,
         (None, _) => Verdict::NotResolved(format!(
             "φ still moves by more than its error bar between the two thickest layers (up to {last} d); at a fixed \
