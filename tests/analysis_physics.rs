@@ -15,19 +15,11 @@ fn column() -> Engine {
     settled(params(Model::Quasi2d, 27.3), 546, 21, 2_000_000)
 }
 
-/// The engine's contacts as the stress stage reads them (normal and tangential force summed).
+/// The engine's contacts as the stress stage reads them.
 fn contacts_of(e: &Engine) -> Vec<Contact> {
     e.contacts()
         .iter()
-        .map(|c| {
-            let f = c.normal + c.tangential;
-            Contact {
-                i: c.i,
-                j: c.j,
-                point: [c.point.x, c.point.y, c.point.z],
-                force_on_i: [f.x, f.y, f.z],
-            }
-        })
+        .map(tapas::perf::levers::stress_contact)
         .collect()
 }
 

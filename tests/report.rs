@@ -9,6 +9,10 @@ use std::process::Command;
 use tapas::io::schema::{self, col, dcol};
 use tapas::io::table::Table;
 
+mod common;
+
+use common::copy_tree;
+
 const TAPAS: &str = env!("CARGO_BIN_EXE_tapas");
 
 fn tapas(args: &[&str]) -> String {
@@ -19,19 +23,6 @@ fn tapas(args: &[&str]) -> String {
         String::from_utf8_lossy(&o.stderr)
     );
     String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn copy_tree(src: &Path, dst: &Path) {
-    std::fs::create_dir_all(dst).unwrap();
-    for e in std::fs::read_dir(src).unwrap() {
-        let p = e.unwrap().path();
-        let to = dst.join(p.file_name().unwrap());
-        if p.is_dir() {
-            copy_tree(&p, &to);
-        } else {
-            std::fs::copy(&p, &to).unwrap();
-        }
-    }
 }
 
 /// The sample with every stage of the report run: means D5_T3, fluctuations D3_T8, the thickness sweep

@@ -8,6 +8,10 @@ use std::process::Command;
 use tapas::io::schema;
 use tapas::io::table::Table;
 
+mod common;
+
+use common::copy_tree;
+
 const TAPAS: &str = env!("CARGO_BIN_EXE_tapas");
 
 fn tapas(args: &[&str]) -> String {
@@ -18,19 +22,6 @@ fn tapas(args: &[&str]) -> String {
     );
     assert!(o.status.success(), "tapas {args:?} failed:\n{err}");
     out.into_owned()
-}
-
-fn copy_tree(src: &Path, dst: &Path) {
-    std::fs::create_dir_all(dst).unwrap();
-    for e in std::fs::read_dir(src).unwrap() {
-        let p = e.unwrap().path();
-        let to = dst.join(p.file_name().unwrap());
-        if p.is_dir() {
-            copy_tree(&p, &to);
-        } else {
-            std::fs::copy(&p, &to).unwrap();
-        }
-    }
 }
 
 fn sample_copy(name: &str) -> PathBuf {

@@ -1050,7 +1050,7 @@ pub fn report(p: &LeversParams, m: &Measured) -> String {
 }
 
 /// An engine contact as the stress stage reads it (normal and tangential force summed).
-fn stress_contact(c: &crate::sim::ContactRecord) -> Contact {
+pub fn stress_contact(c: &crate::sim::ContactRecord) -> Contact {
     let f = c.normal + c.tangential;
     Contact {
         i: c.i,
