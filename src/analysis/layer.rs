@@ -4,7 +4,8 @@
 //! 15 d thick for fluctuations).
 //!
 //! Grain i is a member iff D ≤ depth_i ≤ D + T and wall_margin ≤ x_i ≤ L − wall_margin. All four bounds
-//! are inclusive (and, with a base margin B, z_i ≥ B). Depths come from [`super::surface::depths`].
+//! are inclusive. Depths come from [`super::surface::depths`]. The base margin B (z_i ≥ B) needs heights, so
+//! the layer stage applies it to these members (`analysis::stages::layer_stage`).
 //!
 //! The flat layer (`flat`, for the paper's comparison in Sec. III D) measures depth from the mean height
 //! of the configuration's free-surface profile instead of the local surface: a horizontal band.
