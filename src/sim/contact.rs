@@ -25,7 +25,7 @@
 
 use nalgebra::Vector3;
 
-use super::lanes::{Real, V3};
+use super::simd::lanes::{Real, V3};
 
 /// Constants of the contact law (identical for grain–grain and grain–wall contacts, paper Sec. II).
 #[derive(Debug, Clone, Copy)]
@@ -95,7 +95,7 @@ impl ContactLaw {
         }
     }
 
-    /// The law itself, for one contact (`R = f64`) or several side by side (`R = F4`, see `lanes`): the
+    /// The law itself, for one contact (`R = f64`) or several side by side (`R = F4`, see `sim::simd::lanes`): the
     /// same IEEE operations in the same order either way, so both give the same bits. Returns the normal
     /// and tangential forces on i; `history` is ξ.
     #[inline(always)]

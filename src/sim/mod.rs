@@ -5,11 +5,11 @@ pub mod collision;
 pub mod contact;
 pub mod engine;
 pub mod flight;
-pub mod lanes;
 pub mod neighbor;
 pub mod pack;
 pub mod params;
 pub mod reference;
+pub mod simd;
 
 pub use cell::{Drive, Wall};
 pub use engine::{ContactRecord, Engine, Kinematics, KineticEnergy};

@@ -1,0 +1,153 @@
+//! What the engine reports about its state (kinetic energy, centre of mass, wall loads, the contact list)
+//! and the errors naming the grains at fault (non-finite state, overlap, bad initial positions).
+
+use nalgebra::Vector3;
+
+use super::Kinematics;
+use super::{ContactRecord, Engine, INITIAL_OVERLAP_TOLERANCE, KineticEnergy};
+use crate::error::{Error, Result};
+use crate::sim::cell::{Cell, N_WALLS, WALLS};
+use crate::sim::params::{INERTIA, MASS, RADIUS};
+
+impl Engine {
+    /// Mean kinetic energy per grain.
+    pub fn kinetic_energy(&self) -> KineticEnergy {
+        let (mut t, mut r) = (0.0, 0.0);
+        for k in &self.kin {
+            t += k.v.norm_squared();
+            r += k.w.norm_squared();
+        }
+        let n = self.kin.len() as f64;
+        KineticEnergy {
+            translational: 0.5 * MASS * t / n,
+            rotational: 0.5 * INERTIA * r / n,
+        }
+    }
+
+    /// Centre-of-mass height.
+    pub fn center_of_mass_z(&self) -> f64 {
+        self.kin.iter().map(|k| k.x.z).sum::<f64>() / self.kin.len() as f64
+    }
+
+    /// Total force of each wall on the grains, summed in grain order.
+    pub fn wall_loads(&self) -> [Vector3<f64>; N_WALLS] {
+        let mut out = [Vector3::zeros(); N_WALLS];
+        for s in &self.walls {
+            for (o, f) in out.iter_mut().zip(&s.force) {
+                *o += f;
+            }
+        }
+        out
+    }
+
+    /// Every contact of the current state (grain–grain with i < j, then grain–wall per grain).
+    pub fn contacts(&self) -> Vec<ContactRecord> {
+        let mut out = Vec::new();
+        for p in &self.nlist.pairs {
+            if p.overlap > 0.0 {
+                let xi = self.kin[p.i as usize].x;
+                let n = (xi - self.kin[p.j as usize].x).normalize();
+                out.push(ContactRecord {
+                    i: p.i,
+                    j: i64::from(p.j),
+                    point: xi - n * (RADIUS - 0.5 * p.overlap),
+                    normal: p.force - p.tangential,
+                    tangential: p.tangential,
+                    overlap: p.overlap,
+                });
+            }
+        }
+        let z_cell = self.cell_z();
+        for (i, s) in self.walls.iter().enumerate() {
+            for &w in self.cell.walls() {
+                let k = w as usize;
+                if s.overlap[k] > 0.0 {
+                    let (_, n) = self.cell.distance(w, &self.kin[i].x, z_cell);
+                    out.push(ContactRecord {
+                        i: i as u32,
+                        j: w.code(),
+                        point: self.kin[i].x - n * (RADIUS - 0.5 * s.overlap[k]),
+                        normal: s.force[k] - s.tangential[k],
+                        tangential: s.tangential[k],
+                        overlap: s.overlap[k],
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    pub(super) fn non_finite_error(&self) -> Error {
+        let bad: Vec<usize> = self
+            .kin
+            .iter()
+            .enumerate()
+            .filter(|(_, k)| {
+                !(k.x
+                    .iter()
+                    .chain(k.v.iter())
+                    .chain(k.w.iter())
+                    .all(|c| c.is_finite()))
+            })
+            .map(|(i, _)| i)
+            .take(10)
+            .collect();
+        Error::Unstable {
+            step: self.step,
+            time: self.time(),
+            what: format!("non-finite state of grain(s) {bad:?}"),
+        }
+    }
+
+    pub(super) fn overlap_error(&self) -> Error {
+        let lim = self.params.max_overlap;
+        let mut what = Vec::new();
+        for p in &self.nlist.pairs {
+            if p.overlap > lim || p.overlap.is_nan() {
+                what.push(format!(
+                    "grains {} and {} overlap by {:.4e} d",
+                    p.i, p.j, p.overlap
+                ));
+            }
+        }
+        for (i, s) in self.walls.iter().enumerate() {
+            for w in WALLS {
+                let o = s.overlap[w as usize];
+                if o > lim || o.is_nan() {
+                    what.push(format!("grain {i} overlaps the {} wall by {o:.4e} d", w.name()));
+                }
+            }
+        }
+        what.truncate(10);
+        Error::Unstable {
+            step: self.step,
+            time: self.time(),
+            what: format!("{} (limit {lim} d)", what.join("; ")),
+        }
+    }
+}
+
+pub(super) fn check_initial(kin: &[Kinematics], cell: &Cell) -> Result<()> {
+    for (i, k) in kin.iter().enumerate() {
+        if !k.x.iter().all(|c| c.is_finite()) {
+            return Err(Error::InitialState(format!(
+                "grain {i} has a non-finite position {:?}",
+                k.x.as_slice()
+            )));
+        }
+        for &w in cell.walls() {
+            let (d, _) = cell.distance(w, &k.x, 0.0);
+            if RADIUS - d > INITIAL_OVERLAP_TOLERANCE {
+                return Err(Error::InitialState(format!(
+                    "grain {i} at ({:.4}, {:.4}, {:.4}) overlaps the {} wall by {:.4e} d (tolerance {INITIAL_OVERLAP_TOLERANCE} d)",
+                    k.x.x,
+                    k.x.y,
+                    k.x.z,
+                    w.name(),
+                    RADIUS - d
+                )));
+            }
+        }
+    }
+    Ok(())
+}

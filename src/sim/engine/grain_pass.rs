@@ -1,0 +1,181 @@
+//! The per-grain pass: wall contacts, the fixed-order sum of the grain's pair forces, gravity and
+//! external force, then the closing half-kick; the sleep and free-flight options ride in the `OPT` build.
+
+use nalgebra::Vector3;
+
+use super::free_flight::FreeSlot;
+use super::step::StepConsts;
+use super::{Kinematics, Loads, SleepSlot, WallSlots};
+use crate::sim::cell::Wall;
+use crate::sim::contact::ContactInput;
+use crate::sim::neighbor::NeighborList;
+use crate::sim::params::{INERTIA, MASS, RADIUS};
+use crate::sim::simd::with_avx2;
+
+with_avx2! {
+    /// Per grain: wall contacts, the fixed-order sum of its pair forces, gravity, external force; then the
+    /// closing half-kick if `kick`. `offset` is the id of the first grain of the chunk.
+    pub(super) fn grain_kernel, grain_kernel_avx2 => grain_kernel_body<const OPT: bool>(
+        offset: usize,
+        kin: &mut [Kinematics],
+        loads: &mut [Loads],
+        walls: &mut [WallSlots],
+        sleepers: &mut [SleepSlot],
+        free: &[FreeSlot],
+        nl: &NeighborList,
+        external: &[Vector3<f64>],
+        c: &StepConsts,
+        kick: bool,
+    ) -> (f64, bool)
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn grain_kernel_body<const OPT: bool>(
+    offset: usize,
+    kin: &mut [Kinematics],
+    loads: &mut [Loads],
+    walls: &mut [WallSlots],
+    sleepers: &mut [SleepSlot],
+    free: &[FreeSlot],
+    nl: &NeighborList,
+    external: &[Vector3<f64>],
+    c: &StepConsts,
+    kick: bool,
+) -> (f64, bool) {
+    let mut max_overlap = 0.0f64;
+    let mut woke = false;
+    let half = 0.5 * c.dt;
+    let pairs = &nl.pairs;
+    for (k, ((g, load), ws)) in kin
+        .iter_mut()
+        .zip(loads.iter_mut())
+        .zip(walls.iter_mut())
+        .enumerate()
+    {
+        let i = offset + k;
+        if OPT {
+            let s = &sleepers[k];
+            if c.sleep.is_some() && c.skip_sleeping && s.asleep && !s.active {
+                // Nothing around it moved: its forces are those of the last evaluation.
+                continue;
+            }
+            if c.any_free && free[i].until > 0 {
+                // In free flight: gravity alone, applied on its parabola.
+                continue;
+            }
+        }
+        let mut f = Vector3::new(0.0, 0.0, -MASS * c.gravity);
+        if let Some(e) = external.get(i) {
+            f += e;
+        }
+        let mut t = Vector3::zeros();
+        if c.damping > 0.0 {
+            // Settle acceleration (opt-in): a drag on the half-step velocities, as LAMMPS `fix viscous`.
+            f -= g.v * (MASS * c.damping);
+            t -= g.w * (INERTIA * c.damping);
+        }
+        for p in &pairs[nl.row_start[i] as usize..nl.row_start[i + 1] as usize] {
+            f += p.force;
+            t += p.torque;
+        }
+        for &q in &nl.rev_pairs[nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize] {
+            let p = &pairs[q as usize];
+            f -= p.force;
+            t += p.torque;
+        }
+        // Each wall spelt out with a constant `Wall`, so its normal is a constant after inlining.
+        let mut acc = (f, t, max_overlap);
+        wall_contact(Wall::Base, g, ws, c, &mut acc);
+        wall_contact(Wall::Left, g, ws, c, &mut acc);
+        wall_contact(Wall::Right, g, ws, c, &mut acc);
+        if c.cell.has_front_back {
+            wall_contact(Wall::Front, g, ws, c, &mut acc);
+            wall_contact(Wall::Back, g, ws, c, &mut acc);
+        }
+        let (f, t) = (acc.0, acc.1);
+        max_overlap = acc.2;
+        let (f_old, t_old) = (load.f, load.t);
+        load.f = f;
+        load.t = t;
+        // A grain asleep at the drift got no predicted half-kick.
+        let mut predicted = OPT && c.predict;
+        if let Some(rule) = c.sleep.as_ref().filter(|_| OPT && sleepers[k].asleep) {
+            let s = &mut sleepers[k];
+            let fw2 = rule.wake_force * rule.wake_force;
+            if f.norm_squared() <= fw2 && (t / RADIUS).norm_squared() <= fw2 {
+                continue;
+            }
+            // Pushed out of balance: awake from this step's half-kick on, starting from rest.
+            s.asleep = false;
+            s.quiet = 0;
+            woke = true;
+            predicted = false;
+        }
+        if kick && predicted {
+            half_kick(g, f - f_old, t - t_old, half, c.planar);
+        } else if kick {
+            half_kick(g, f, t, half, c.planar);
+        }
+        if let Some(rule) = c.sleep.as_ref().filter(|_| OPT) {
+            let vs2 = rule.speed * rule.speed;
+            let quiet = g.v.norm_squared() < vs2 && (g.w * RADIUS).norm_squared() < vs2;
+            let s = &mut sleepers[k];
+            s.quiet = if quiet { s.quiet.saturating_add(1) } else { 0 };
+        }
+    }
+    (max_overlap, woke)
+}
+
+/// v += f (δt/2)/m, ω += τ (δt/2)/I (`half` = δt/2), then the planar model's constraints.
+#[inline(always)]
+pub(super) fn half_kick(g: &mut Kinematics, f: Vector3<f64>, t: Vector3<f64>, half: f64, planar: bool) {
+    g.v += f * (half / MASS);
+    g.w += t * (half / INERTIA);
+    if planar {
+        g.v.y = 0.0;
+        g.w.x = 0.0;
+        g.w.z = 0.0;
+    }
+}
+
+/// The contact of grain `g` with wall `w`: adds its force and torque to `acc` = (force, torque, max overlap)
+/// and keeps the wall slot's history; an opened contact drops its history.
+#[inline(always)]
+fn wall_contact(
+    w: Wall,
+    g: &Kinematics,
+    ws: &mut WallSlots,
+    c: &StepConsts,
+    acc: &mut (Vector3<f64>, Vector3<f64>, f64),
+) {
+    let s = w as usize;
+    let (dist, normal) = c.cell.distance(w, &g.x, c.z_cell);
+    let overlap = RADIUS - dist;
+    if overlap > 0.0 {
+        let input = ContactInput {
+            normal,
+            overlap,
+            rel_velocity: g.v - Vector3::new(0.0, 0.0, c.v_cell),
+            spin: g.w * RADIUS,
+            m_eff: MASS, // the wall's mass is infinite (LAMMPS fix wall/gran: meff = m_i)
+        };
+        let (h, dt, update) = (&mut ws.history[s], c.dt, c.update_history);
+        let cf = match w {
+            Wall::Left | Wall::Right => c.law.force_axis::<0>(&input, h, dt, update, RADIUS),
+            Wall::Front | Wall::Back => c.law.force_axis::<1>(&input, h, dt, update, RADIUS),
+            Wall::Base => c.law.force_axis::<2>(&input, h, dt, update, RADIUS),
+        };
+        ws.force[s] = cf.total;
+        ws.tangential[s] = cf.tangential;
+        ws.overlap[s] = overlap;
+        acc.0 += cf.total;
+        acc.1 += cf.torque;
+        acc.2 = acc.2.max(overlap);
+    } else if ws.overlap[s] > 0.0 {
+        ws.history[s] = Vector3::zeros();
+        ws.force[s] = Vector3::zeros();
+        ws.tangential[s] = Vector3::zeros();
+        ws.overlap[s] = 0.0;
+    }
+}

@@ -1,0 +1,119 @@
+//! The engine's state types: per-grain kinematics, loads, wall and sleep slots, the contact records it
+//! reports and the snapshot that restores it bit for bit.
+
+use nalgebra::Vector3;
+
+use crate::sim::cell::{Drive, N_WALLS};
+use crate::sim::neighbor::PairSlot;
+
+/// Position, velocity and angular velocity of one grain (`repr(C)`: the AVX2 gather of the pair kernel
+/// loads four consecutive components from a field).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[repr(C)]
+pub struct Kinematics {
+    /// Centre position [d].
+    pub x: Vector3<f64>,
+    /// Velocity [sqrt(g d)].
+    pub v: Vector3<f64>,
+    /// Angular velocity [sqrt(g/d)].
+    pub w: Vector3<f64>,
+}
+
+/// Total force and torque on one grain from the last force evaluation (gravity and external force included).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Loads {
+    /// Force [m g].
+    pub f: Vector3<f64>,
+    /// Torque [m g d].
+    pub t: Vector3<f64>,
+}
+
+/// Contact state of one grain with each wall (indexed by `Wall as usize`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct WallSlots {
+    /// Tangential history ξ.
+    pub history: [Vector3<f64>; N_WALLS],
+    /// Total force of the wall on the grain.
+    pub force: [Vector3<f64>; N_WALLS],
+    /// Tangential part of `force`.
+    pub tangential: [Vector3<f64>; N_WALLS],
+    /// Overlap with the wall (0 when not in contact).
+    pub overlap: [f64; N_WALLS],
+}
+
+/// When grains fall asleep and wake (`Engine::set_sleep`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SleepRule {
+    /// A grain is quiet in a step when its speed and its rim speed |ω| d/2 are below this [sqrt(g d)].
+    pub speed: f64,
+    /// Consecutive quiet steps after which a grain falls asleep (its velocity and spin set to zero).
+    pub steps: u32,
+    /// A sleeping grain wakes when the force on it (gravity included) exceeds this, or the torque this
+    /// times d/2 [m g]; a grain does not fall asleep above it.
+    pub wake_force: f64,
+}
+
+/// Sleep state of one grain.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SleepSlot {
+    /// Frozen: not moved, and its pairs with other sleeping grains keep their forces.
+    pub asleep: bool,
+    /// Awake, or asleep with an awake listed neighbour: its forces are evaluated this step.
+    pub active: bool,
+    /// Consecutive quiet steps so far.
+    pub quiet: u32,
+}
+
+/// Mean kinetic energy per grain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KineticEnergy {
+    /// Translational, (1/2) m v² per grain [m g d].
+    pub translational: f64,
+    /// Rotational, (1/2) I ω² per grain [m g d].
+    pub rotational: f64,
+}
+
+impl KineticEnergy {
+    /// Translational plus rotational.
+    pub fn total(&self) -> f64 {
+        self.translational + self.rotational
+    }
+}
+
+/// One contact of a configuration, as stored in contact tables.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactRecord {
+    /// Grain i (the force is the force on i).
+    pub i: u32,
+    /// Grain j ≥ 0, or a wall code (−1 base … −5 back, see `Wall::code`).
+    pub j: i64,
+    /// Contact point, at d/2 − δ/2 from the centre of i along −n (midway through the overlap).
+    pub point: Vector3<f64>,
+    /// Normal force on i.
+    pub normal: Vector3<f64>,
+    /// Tangential force on i.
+    pub tangential: Vector3<f64>,
+    /// Overlap δ.
+    pub overlap: f64,
+}
+
+/// The complete dynamic state of an engine: restoring it continues the run bit for bit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Steps taken.
+    pub step: u64,
+    /// Cell motion.
+    pub drive: Drive,
+    /// Grain states.
+    pub kin: Vec<Kinematics>,
+    /// Forces of the last evaluation (velocity Verlet needs them for the next half-kick).
+    pub loads: Vec<Loads>,
+    /// Grain–wall contact states.
+    pub walls: Vec<WallSlots>,
+    /// Listed pairs with histories, in CSR order.
+    pub pairs: Vec<PairSlot>,
+    /// Positions at the last list build.
+    pub reference: Vec<Vector3<f64>>,
+    /// List builds so far.
+    pub builds: u64,
+}

@@ -1,0 +1,285 @@
+//! The velocity-Verlet step: half-kick and drift (`drift`), a list build when due, pair forces (`pairs`),
+//! the per-grain pass with the closing half-kick (`grain_pass`), and the sleep bookkeeping around them.
+
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
+use super::drift::{DriftConsts, drift_kernel};
+use super::free_flight::MIN_JUMP;
+use super::grain_pass::grain_kernel;
+use super::pairs::{PAIR_CHUNK, pair_kernel};
+use super::{Engine, SleepRule};
+use crate::error::Result;
+use crate::sim::cell::Cell;
+use crate::sim::contact::ContactLaw;
+use crate::sim::params::{Model, RADIUS};
+
+/// Steps between decisions to put quiet grains to sleep (each decision re-derives the active set).
+pub(super) const SLEEP_EVERY: u64 = 50;
+pub(super) const GRAIN_CHUNK: usize = 256;
+
+/// Constants the kernels need, copied out of the engine so the kernels borrow nothing mutable from it.
+#[derive(Clone, Copy)]
+pub(in crate::sim) struct StepConsts {
+    pub(in crate::sim) law: ContactLaw,
+    pub(in crate::sim) cell: Cell,
+    pub(in crate::sim) dt: f64,
+    pub(in crate::sim) gravity: f64,
+    pub(in crate::sim) planar: bool,
+    pub(in crate::sim) update_history: bool,
+    pub(in crate::sim) z_cell: f64,
+    pub(in crate::sim) v_cell: f64,
+    pub(in crate::sim) damping: f64,
+    /// The sleep rule in force this step (only with the cell at rest).
+    pub(in crate::sim) sleep: Option<SleepRule>,
+    /// Some grain is in free flight (skipped by the grain pass).
+    pub(in crate::sim) any_free: bool,
+    /// `Params::predicted_velocity`: the velocities are the predicted ones, and the closing kick adds
+    /// (δt/2)(a_{n+1} − a_n).
+    pub(in crate::sim) predict: bool,
+    /// Pairs of two sleeping grains keep their forces, and sleeping grains without an awake neighbour
+    /// their loads (false when every force must be evaluated: after a list build, or after grains fell
+    /// asleep, whose last forces still hold the damping of their last motion).
+    pub(in crate::sim) skip_sleeping: bool,
+}
+
+impl Engine {
+    /// Forces the neighbour list to be rebuilt now (e.g. at a static configuration, so that a run restored
+    /// from a checkpoint taken there continues identically).
+    pub fn rebuild(&mut self) {
+        self.release_free(false);
+        self.build_list();
+    }
+
+    pub(super) fn build_list(&mut self) {
+        self.scratch.clear();
+        self.scratch.extend(self.kin.iter().map(|k| k.x));
+        self.nlist.build(&self.scratch, self.cell.width);
+        // The new slots carry histories but no forces: evaluate every pair once.
+        self.all_pairs = true;
+    }
+
+    pub(super) fn consts(&self, update_history: bool) -> StepConsts {
+        StepConsts {
+            law: self.law,
+            cell: self.cell,
+            dt: self.params.dt,
+            gravity: self.params.gravity,
+            planar: self.params.model == Model::Planar,
+            update_history,
+            z_cell: self.drive.z(self.step, self.params.dt),
+            v_cell: self.drive.velocity(self.step, self.params.dt),
+            damping: self.damping,
+            sleep: self.sleep.filter(|_| self.drive.finished(self.step)),
+            skip_sleeping: !self.all_pairs,
+            any_free: self.n_free > 0,
+            predict: self.params.predicted_velocity,
+        }
+    }
+
+    /// Evaluates all forces and torques at the current state (no kick). Returns the largest overlap.
+    /// `update_history = false` leaves the tangential histories as they are (set-up of a run).
+    pub fn compute_forces(&mut self, update_history: bool) -> f64 {
+        let c = StepConsts {
+            sleep: None,
+            skip_sleeping: false,
+            ..self.consts(update_history)
+        };
+        let a = self.pair_forces(&c);
+        let (b, _) = self.grain_pass(&c, false);
+        self.all_pairs = false;
+        a.max(b)
+    }
+
+    fn pair_forces(&mut self, c: &StepConsts) -> f64 {
+        let kin = &self.kin;
+        let sl = &self.sleepers;
+        let pairs = &mut self.nlist.pairs;
+        match &self.pool {
+            None => pair_kernel(pairs, kin, sl, c),
+            Some(pool) => pool.install(|| {
+                pairs
+                    .par_chunks_mut(PAIR_CHUNK)
+                    .map(|ch| pair_kernel(ch, kin, sl, c))
+                    .reduce(|| 0.0, f64::max)
+            }),
+        }
+    }
+
+    /// Walls, sum of pair forces, gravity; then the closing half-kick if `kick`. Returns the largest
+    /// overlap and whether a sleeping grain woke.
+    fn grain_pass(&mut self, c: &StepConsts, kick: bool) -> (f64, bool) {
+        let nl = &self.nlist;
+        let ext = &self.external;
+        let (kin, loads, walls) = (&mut self.kin, &mut self.loads, &mut self.walls);
+        let sl = &mut self.sleepers;
+        let free = &self.free;
+        let max_or = |a: (f64, bool), b: (f64, bool)| (a.0.max(b.0), a.1 || b.1);
+        // The plain build of the kernel carries none of the sleeping, free-flight and prediction code.
+        let kernel = if c.sleep.is_some() || c.any_free || c.predict {
+            grain_kernel::<true>
+        } else {
+            grain_kernel::<false>
+        };
+        match &self.pool {
+            None => kernel(0, kin, loads, walls, sl, free, nl, ext, c, kick),
+            Some(pool) => pool.install(|| {
+                kin.par_chunks_mut(GRAIN_CHUNK)
+                    .zip(loads.par_chunks_mut(GRAIN_CHUNK))
+                    .zip(walls.par_chunks_mut(GRAIN_CHUNK))
+                    .zip(sl.par_chunks_mut(GRAIN_CHUNK))
+                    .enumerate()
+                    .map(|(k, (((a, b), w), s))| kernel(k * GRAIN_CHUNK, a, b, w, s, free, nl, ext, c, kick))
+                    .reduce(|| (0.0, false), max_or)
+            }),
+        }
+    }
+
+    /// Returns the largest squared displacement, whether the state is finite, and the grains still free.
+    fn drift(&mut self) -> (f64, bool, usize) {
+        let dt = self.params.dt;
+        let planar = self.params.model == Model::Planar;
+        let refs = &self.nlist.reference;
+        let (kin, loads, sl) = (&mut self.kin, &self.loads, &self.sleepers);
+        let max_pair = |a: (f64, bool, usize), b: (f64, bool, usize)| (a.0.max(b.0), a.1 && b.1, a.2 + b.2);
+        let free = &mut self.free;
+        let d = DriftConsts {
+            dt,
+            planar,
+            step: self.step,
+            gravity: self.params.gravity,
+            any_free: self.n_free > 0,
+            any_asleep: self.n_asleep > 0,
+            predict: self.params.predicted_velocity,
+        };
+        let kernel = if d.any_free || d.any_asleep || d.predict {
+            drift_kernel::<true>
+        } else {
+            drift_kernel::<false>
+        };
+        match &self.pool {
+            None => kernel(kin, loads, refs, sl, free, &d),
+            Some(pool) => pool.install(|| {
+                kin.par_chunks_mut(GRAIN_CHUNK)
+                    .zip(loads.par_chunks(GRAIN_CHUNK))
+                    .zip(refs.par_chunks(GRAIN_CHUNK))
+                    .zip(sl.par_chunks(GRAIN_CHUNK))
+                    .zip(free.par_chunks_mut(GRAIN_CHUNK))
+                    .map(|((((k, l), r), s), f)| kernel(k, l, r, s, f, &d))
+                    .reduce(|| (0.0, true, 0), max_pair)
+            }),
+        }
+    }
+
+    /// Puts every quiet grain to sleep (at rest, force below the wake threshold) if `fall_asleep`, and
+    /// re-derives which grains must be evaluated: the awake ones and the sleeping ones with an awake listed
+    /// neighbour. Returns whether a grain fell asleep.
+    pub(super) fn update_sleep(&mut self, rule: &SleepRule, fall_asleep: bool) -> bool {
+        let fw2 = rule.wake_force * rule.wake_force;
+        let mut n_asleep = 0;
+        let mut fell = false;
+        let grains = self
+            .sleepers
+            .iter_mut()
+            .zip(&mut self.kin)
+            .zip(&self.loads)
+            .zip(&self.free);
+        for (((s, k), l), f) in grains {
+            // A grain in free flight is not stepped, so its quiet count is stale; it cannot sleep (being
+            // free and asleep at once would leave it out of the drift's count of free grains).
+            if fall_asleep
+                && !s.asleep
+                && f.until == 0
+                && s.quiet >= rule.steps
+                && l.f.norm_squared() <= fw2
+                && (l.t / RADIUS).norm_squared() <= fw2
+            {
+                s.asleep = true;
+                k.v = Vector3::zeros();
+                k.w = Vector3::zeros();
+                fell = true;
+            }
+            s.active = !s.asleep;
+            n_asleep += usize::from(s.asleep);
+        }
+        self.n_asleep = n_asleep;
+        for p in &self.nlist.pairs {
+            let (i, j) = (p.i as usize, p.j as usize);
+            if self.sleepers[i].asleep != self.sleepers[j].asleep {
+                self.sleepers[i].active = true;
+                self.sleepers[j].active = true;
+            }
+        }
+        fell
+    }
+
+    /// One velocity-Verlet step. Errors (naming grains, step and time) on a non-finite state or an overlap
+    /// above `max_overlap`.
+    pub fn step(&mut self) -> Result<()> {
+        let r = self.advance();
+        self.sync_free();
+        r
+    }
+
+    /// One step, leaving free grains' states at their last sync (see `sync_free`).
+    fn advance(&mut self) -> Result<()> {
+        let (max_disp_sq, finite, still_free) = self.drift();
+        self.free_steps += still_free as u64;
+        self.n_free = still_free;
+        self.step += 1;
+        if !finite {
+            return Err(self.non_finite_error());
+        }
+        let rebuilt = self.nlist.needs_rebuild(max_disp_sq);
+        if rebuilt {
+            // With predicted velocities a free grain's velocity is already the step's (its load is
+            // gravity), so none is taken back at its release.
+            self.release_free(!self.params.predicted_velocity);
+            self.build_list();
+            self.free_grains(true);
+        }
+        let c = self.consts(true);
+        if let Some(rule) = &c.sleep {
+            if rebuilt {
+                // Pair indices changed: the active set is re-derived from the new list.
+                self.update_sleep(rule, false);
+            }
+            self.slept += self.n_asleep as u64;
+        }
+        let a = self.pair_forces(&c);
+        let (b, woke) = self.grain_pass(&c, true);
+        self.all_pairs = false;
+        if a.max(b) > self.params.max_overlap || !(a.is_finite() && b.is_finite()) {
+            return Err(self.overlap_error());
+        }
+        if let Some(rule) = &c.sleep {
+            let due = self.step.is_multiple_of(SLEEP_EVERY);
+            if (woke || due) && self.update_sleep(rule, due) {
+                // Evaluate everything once at rest, so the forces kept from now on are the static ones.
+                self.all_pairs = true;
+            }
+        }
+        Ok(())
+    }
+
+    /// `n` steps. With `Params::ballistic`, stretches of contact-free flight inside them are jumped over
+    /// in one exact parabolic update (module `flight`); the engine still ends `n` steps later.
+    pub fn run(&mut self, n: u64) -> Result<()> {
+        let end = self.step + n;
+        if self.params.ballistic {
+            if self.free_until <= self.step {
+                self.free_until = self.step + self.flight_steps();
+            }
+            let k = self.free_until.min(end).saturating_sub(self.step);
+            if k >= MIN_JUMP {
+                self.jump(k);
+            }
+        }
+        let mut r = Ok(());
+        while self.step < end && r.is_ok() {
+            r = self.advance();
+        }
+        self.sync_free();
+        r
+    }
+}

@@ -1,0 +1,94 @@
+//! The contact law of four pairs at once with AVX2 loads, transposes and stores (x86-64 only).
+#![cfg(target_arch = "x86_64")]
+
+use super::lanes::{Avx4, LANES, V3};
+use crate::sim::engine::Kinematics;
+use crate::sim::engine::pairs::{StepConsts, pair_law};
+use crate::sim::neighbor::PairSlot;
+use crate::sim::params::RADIUS;
+
+/// `contact_lanes` with AVX2: each 3-vector is one 4-wide load (the next field's first component rides
+/// along in the fourth lane and is dropped), the differences and sums are taken 4 components at a time, a
+/// 4 × 4 transpose puts the pairs in lanes, and the law runs on `Avx4`; the results go back by transposes
+/// into 4-wide stores of each pair's 13 contiguous fields. The same IEEE operations per component as the
+/// scalar law, so the same bits.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(in crate::sim) unsafe fn contact_lanes_avx2(
+    block: &mut [PairSlot],
+    group: &[u32],
+    kin: &[Kinematics],
+    c: &StepConsts,
+) -> f64 {
+    use std::arch::x86_64::*;
+    /// Rows r0..r3 ↔ columns: lane l of output k is component k of row l.
+    #[inline(always)]
+    fn transpose(r: [__m256d; 4]) -> [__m256d; 4] {
+        // SAFETY: AVX is enabled in the one caller (`target_feature` above).
+        unsafe {
+            let (t0, t1) = (_mm256_unpacklo_pd(r[0], r[1]), _mm256_unpackhi_pd(r[0], r[1]));
+            let (t2, t3) = (_mm256_unpacklo_pd(r[2], r[3]), _mm256_unpackhi_pd(r[2], r[3]));
+            [
+                _mm256_permute2f128_pd::<0x20>(t0, t2),
+                _mm256_permute2f128_pd::<0x20>(t1, t3),
+                _mm256_permute2f128_pd::<0x31>(t0, t2),
+                _mm256_permute2f128_pd::<0x31>(t1, t3),
+            ]
+        }
+    }
+    let v3 = |c: [__m256d; 4], k: usize| V3::new(Avx4(c[k]), Avx4(c[k + 1]), Avx4(c[k + 2]));
+    let zero = _mm256_setzero_pd();
+    let (mut d, mut rel, mut spin, mut hist) = ([zero; 4], [zero; 4], [zero; 4], [zero; 4]);
+    let radius = _mm256_set1_pd(RADIUS);
+    for l in 0..LANES {
+        let p = &block[group[if l < group.len() { l } else { 0 }] as usize];
+        let (a, b) = (&kin[p.i as usize], &kin[p.j as usize]);
+        // SAFETY: `Kinematics` and `PairSlot` are `repr(C)` with x followed by v, v by w and `history` by
+        // `force`, so every 4-wide load stays inside its struct; the one for ω starts at v.z.
+        unsafe {
+            let (pa, pb) = (
+                (a as *const Kinematics).cast::<f64>(),
+                (b as *const Kinematics).cast::<f64>(),
+            );
+            let load = |q: *const f64| _mm256_loadu_pd(q);
+            d[l] = _mm256_sub_pd(load(pa), load(pb));
+            rel[l] = _mm256_sub_pd(load(pa.add(3)), load(pb.add(3)));
+            spin[l] = _mm256_mul_pd(_mm256_add_pd(load(pa.add(5)), load(pb.add(5))), radius);
+            hist[l] = load((p as *const PairSlot).cast::<f64>().add(1));
+        }
+    }
+    let mut h = v3(transpose(hist), 0);
+    let (force, ft, tq, overlap) = pair_law(
+        v3(transpose(d), 0),
+        v3(transpose(rel), 0),
+        v3(transpose(spin), 1),
+        &mut h,
+        c,
+    );
+    // Each pair's history, force, tangential force, torque and overlap are 13 contiguous f64 (`repr(C)`):
+    // three transposes give them as rows of 4, stored whole, and the overlap alone.
+    let rows = [
+        transpose([h.x.0, h.y.0, h.z.0, force.x.0]),
+        transpose([force.y.0, force.z.0, ft.x.0, ft.y.0]),
+        transpose([ft.z.0, tq.x.0, tq.y.0, tq.z.0]),
+    ];
+    let ov = overlap.to_array();
+    let mut max_overlap = 0.0f64;
+    for (l, &k) in group.iter().enumerate() {
+        let p = &mut block[k as usize];
+        // SAFETY: as the loads above; the three stores cover history, force, tangential and torque.
+        unsafe {
+            let base = (p as *mut PairSlot).cast::<f64>().add(1);
+            _mm256_storeu_pd(base, rows[0][l]);
+            _mm256_storeu_pd(base.add(4), rows[1][l]);
+            _mm256_storeu_pd(base.add(8), rows[2][l]);
+        }
+        p.overlap = ov[l];
+        max_overlap = max_overlap.max(ov[l]);
+    }
+    max_overlap
+}
