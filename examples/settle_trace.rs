@@ -36,7 +36,7 @@ fn main() {
                 // Share of grains that are quiet (speed and rim speed below each threshold): what
                 // freezing quiet grains could save.
                 let quiet = |vs: f64| {
-                    e.kinematics().iter().filter(|k| k.v.norm() < vs && 0.5 * k.w.norm() < vs).count() as f64
+                    e.kinematics().iter().filter(|k| k.v.norm() < vs && 0.5 * k.omega.norm() < vs).count() as f64
                         / e.len() as f64
                 };
                 // Share of grains with no listed neighbour: in free flight until the next list build.

@@ -40,7 +40,11 @@ fn stress_identities_hold_on_a_settled_column() {
         .map(|c| c.point[2] * c.force_on_i[2])
         .sum();
     let weight_moment: f64 = positions.iter().map(|p| p[2]).sum();
-    let residual: f64 = positions.iter().zip(e.loads()).map(|(p, l)| p[2] * l.f.z).sum();
+    let residual: f64 = positions
+        .iter()
+        .zip(e.loads())
+        .map(|(p, l)| p[2] * l.force.z)
+        .sum();
     let exact = walls - weight_moment - residual;
     assert!(
         (lhs - exact).abs() < 1e-9 * weight_moment,
@@ -59,10 +63,10 @@ fn stress_identities_hold_on_a_settled_column() {
     for (i, (s, l)) in sigma.iter().zip(e.loads()).enumerate() {
         let scale: f64 = 1e-3 * (s[0][0].abs() + s[2][2].abs()) + 1e-9;
         assert!(
-            (s[2][0] - s[0][2] - l.t.y).abs() < scale,
+            (s[2][0] - s[0][2] - l.torque.y).abs() < scale,
             "grain {i}: Σzx − Σxz = {}, τ_y = {}",
             s[2][0] - s[0][2],
-            l.t.y
+            l.torque.y
         );
     }
     // The literal definition has negative trace under compression (r points to the contact, f pushes back).

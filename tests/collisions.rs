@@ -185,12 +185,12 @@ fn dissipative_collisions_converge_at_first_order_in_the_time_step() {
         runs.windows(2).map(|w| f(&w[0]) - f(&w[1])).collect()
     };
     let tangential = diffs(&|r| r.tangential);
-    let spin = diffs(&|r| r.spin);
+    let rim_speed = diffs(&|r| r.rim_speed);
     for (name, err) in [
         ("e_n grain–grain", &pair),
         ("e_n grain–wall", &wall),
         ("v_t'/v_t", &tangential),
-        ("ω r / v_t", &spin),
+        ("ω r / v_t", &rim_speed),
     ] {
         for w in err.windows(2) {
             let ratio = w[0] / w[1];

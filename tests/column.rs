@@ -196,8 +196,8 @@ fn a_force_balance_settle_ends_with_the_mean_net_force_below_its_tolerance() {
     for c in e.contacts() {
         let f = c.normal + c.tangential;
         net[c.i as usize] += f;
-        if c.j >= 0 {
-            net[c.j as usize] -= f;
+        if let tapas::sim::Body::Grain(j) = c.other {
+            net[j as usize] -= f;
         }
     }
     let mean = net.iter().map(|f| f.norm()).sum::<f64>() / e.len() as f64;

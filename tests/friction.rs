@@ -20,9 +20,9 @@ fn sliding_sphere_ends_rolling_at_five_sevenths() {
     );
     // Rolling: ω_y r = v_x.
     assert!(
-        (k.w.y * 0.5 - k.v.x).abs() < 0.01 * v0,
+        (k.omega.y * 0.5 - k.v.x).abs() < 0.01 * v0,
         "ω r = {}, v = {}",
-        k.w.y * 0.5,
+        k.omega.y * 0.5,
         k.v.x
     );
 }
@@ -37,7 +37,7 @@ fn push(f: f64) -> (f64, f64) {
     e.run(10_000).unwrap();
     let k1 = e.kinematics()[0];
     let t = 10_000.0 * e.params().dt;
-    ((k1.v.x - k0.v.x) / t, (k1.w.y - k0.w.y) / t)
+    ((k1.v.x - k0.v.x) / t, (k1.omega.y - k0.omega.y) / t)
 }
 
 #[test]

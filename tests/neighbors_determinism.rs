@@ -21,12 +21,12 @@ fn compare_with_brute_force(e: &mut Engine) -> f64 {
     let mut wall_h: Vec<_> = e.wall_slots().iter().map(|w| w.history).collect();
     let reference = brute_force_loads(e, &mut pair_h, &mut wall_h);
     e.compute_forces(true);
-    let scale = reference.iter().map(|l| l.f.norm()).fold(1.0, f64::max);
+    let scale = reference.iter().map(|l| l.force.norm()).fold(1.0, f64::max);
     let mut worst = 0.0f64;
     for (a, b) in e.loads().iter().zip(&reference) {
         worst = worst
-            .max((a.f - b.f).norm() / scale)
-            .max((a.t - b.t).norm() / scale);
+            .max((a.force - b.force).norm() / scale)
+            .max((a.torque - b.torque).norm() / scale);
     }
     // Updated histories agree exactly: per contact both evaluate the same law on the same inputs.
     let listed = e.pairs().iter().filter(|p| p.overlap > 0.0).count();

@@ -54,10 +54,10 @@ fn a_resting_grain_keeps_its_static_overlap() {
     let k = e.kinematics()[0];
     assert!((k.x.z - z).abs() < 1e-12, "z moved by {:e}", k.x.z - z);
     assert!(
-        k.v.norm() < 1e-12 && k.w.norm() < 1e-12,
+        k.v.norm() < 1e-12 && k.omega.norm() < 1e-12,
         "v = {}, ω = {}",
         k.v,
-        k.w
+        k.omega
     );
 }
 
@@ -69,7 +69,11 @@ fn a_sliding_sphere_still_ends_rolling_at_five_sevenths() {
     e.run(30_000).unwrap();
     let k = e.kinematics()[0];
     assert!((k.v.x / (5.0 / 7.0) - 1.0).abs() < 0.01, "final v = {}", k.v.x);
-    assert!((k.w.y * 0.5 - k.v.x).abs() < 0.01, "ω r = {}", k.w.y * 0.5);
+    assert!(
+        (k.omega.y * 0.5 - k.v.x).abs() < 0.01,
+        "ω r = {}",
+        k.omega.y * 0.5
+    );
 }
 
 #[test]

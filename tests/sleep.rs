@@ -34,7 +34,7 @@ fn after_cycle() -> Engine {
 
 /// Largest |force| (gravity included) on any grain.
 fn max_net_force(e: &Engine) -> f64 {
-    e.loads().iter().map(|l| l.f.norm()).fold(0.0, f64::max)
+    e.loads().iter().map(|l| l.force.norm()).fold(0.0, f64::max)
 }
 
 #[test]
@@ -60,7 +60,9 @@ fn a_sleeping_settle_ends_static_with_most_grain_steps_skipped_and_exact_frozen_
             for (i, s) in e.sleep_slots().iter().enumerate() {
                 if s.asleep && !s.active {
                     let (kept, now) = (&e.loads()[i], &fresh.loads()[i]);
-                    worst = worst.max((kept.f - now.f).norm()).max((kept.t - now.t).norm());
+                    worst = worst
+                        .max((kept.force - now.force).norm())
+                        .max((kept.torque - now.torque).norm());
                     checked += 1;
                 }
             }

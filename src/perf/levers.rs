@@ -515,7 +515,7 @@ fn paired(
 fn fingerprint(engine: &Engine) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for k in engine.kinematics() {
-        for x in k.x.iter().chain(k.v.iter()).chain(k.w.iter()) {
+        for x in k.x.iter().chain(k.v.iter()).chain(k.omega.iter()) {
             for b in x.to_bits().to_le_bytes() {
                 h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
             }
@@ -1054,7 +1054,7 @@ pub fn stress_contact(c: &crate::sim::ContactRecord) -> Contact {
     let f = c.normal + c.tangential;
     Contact {
         i: c.i,
-        j: c.j,
+        j: crate::run::simulate::body_code(c.other),
         point: [c.point.x, c.point.y, c.point.z],
         force_on_i: [f.x, f.y, f.z],
     }

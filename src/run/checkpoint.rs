@@ -119,7 +119,7 @@ pub fn encode(c: &Checkpoint) -> Vec<u8> {
     }
     w.u64(s.kin.len() as u64);
     for ((k, l), (ws, r)) in s.kin.iter().zip(&s.loads).zip(s.walls.iter().zip(&s.reference)) {
-        for v in [&k.x, &k.v, &k.w, &l.f, &l.t, r] {
+        for v in [&k.x, &k.v, &k.omega, &l.force, &l.torque, r] {
             w.vec3(v);
         }
         for i in 0..N_WALLS {
@@ -186,11 +186,11 @@ pub fn decode(buf: &[u8]) -> std::result::Result<Checkpoint, String> {
         kin.push(Kinematics {
             x: r.vec3()?,
             v: r.vec3()?,
-            w: r.vec3()?,
+            omega: r.vec3()?,
         });
         loads.push(Loads {
-            f: r.vec3()?,
-            t: r.vec3()?,
+            force: r.vec3()?,
+            torque: r.vec3()?,
         });
         reference.push(r.vec3()?);
         let mut ws = WallSlots::default();
@@ -257,7 +257,7 @@ mod tests {
         let kin = vec![Kinematics {
             x: Vector3::new(1.0, 0.55, 0.5),
             v: Vector3::new(1e-7, 0.0, -3e-9),
-            w: Vector3::y(),
+            omega: Vector3::y(),
         }];
         let mut ws = WallSlots::default();
         ws.history[0] = Vector3::new(1e-9, 0.0, 0.0);
@@ -273,8 +273,8 @@ mod tests {
             kin: kin.clone(),
             loads: vec![
                 Loads {
-                    f: Vector3::new(0.0, 0.0, 1e-3),
-                    t: Vector3::zeros()
+                    force: Vector3::new(0.0, 0.0, 1e-3),
+                    torque: Vector3::zeros()
                 };
                 1
             ],

@@ -14,13 +14,13 @@ use crate::error::{Error, Result};
 use crate::io::parquet::{merge_parts, write_table};
 use crate::io::schema::{
     self, CONFIGS_FILE, CONTACTS_FILE, ContactRow, TAPS_FILE, TapRow, configs_batch, contacts_batch,
-    taps_batch,
+    taps_batch, wall,
 };
 use crate::run::checkpoint::{self, Checkpoint, Position};
 use crate::run::config::RunConfig;
 use crate::run::{atomic_write, tmp_path};
-use crate::sim::Engine;
 use crate::sim::pack::{SettleOutcome, StaticCriterion, random_column, settle};
+use crate::sim::{Body, Engine, Wall};
 
 /// Name of the resolved configuration in a run directory.
 pub const RUN_TOML: &str = "run.toml";
@@ -372,7 +372,7 @@ pub fn static_rows(engine: &Engine) -> (Vec<[f64; 3]>, Vec<ContactRow>) {
         .iter()
         .map(|c| ContactRow {
             i: c.i,
-            j: c.j,
+            j: body_code(c.other),
             point: [c.point.x, c.point.y, c.point.z],
             normal: [c.normal.x, c.normal.y, c.normal.z],
             tangential: [c.tangential.x, c.tangential.y, c.tangential.z],
@@ -380,6 +380,18 @@ pub fn static_rows(engine: &Engine) -> (Vec<[f64; 3]>, Vec<ContactRow>) {
         })
         .collect();
     (xyz, contacts)
+}
+
+/// The contact tables' code of a contact's second body: the grain id, or the wall's code.
+pub fn body_code(other: Body) -> i64 {
+    match other {
+        Body::Grain(j) => i64::from(j),
+        Body::Wall(Wall::Base) => wall::BASE,
+        Body::Wall(Wall::Left) => wall::LEFT,
+        Body::Wall(Wall::Right) => wall::RIGHT,
+        Body::Wall(Wall::Front) => wall::FRONT,
+        Body::Wall(Wall::Back) => wall::BACK,
+    }
 }
 
 /// Writes the parts of one stored tap, then the checkpoint that points past it.

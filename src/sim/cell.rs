@@ -6,7 +6,7 @@
 
 use nalgebra::Vector3;
 
-/// Wall codes, used as indices into per-grain wall slots and (negated, minus one) in contact tables.
+/// The walls, used as indices into per-grain wall slots (contact tables code them as `io::schema::wall`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u8)]
 pub enum Wall {
@@ -37,10 +37,6 @@ impl Wall {
             Wall::Front => "front",
             Wall::Back => "back",
         }
-    }
-    /// The code of the wall in contact tables: −1 (base) … −5 (back).
-    pub fn code(self) -> i64 {
-        -(self as i64) - 1
     }
 }
 

@@ -23,7 +23,7 @@ pub struct CollisionOutcome {
     /// Oblique impact on the base (v_t = 0.2 v_n, no spin): outgoing over incoming tangential velocity.
     pub tangential: f64,
     /// The same impact: outgoing rim speed ω r over incoming tangential velocity.
-    pub spin: f64,
+    pub rim_speed: f64,
 }
 
 /// The tangential over normal speed of the oblique impact: small enough that the contact sticks.
@@ -78,7 +78,11 @@ fn base_impact(p: &Params, vn: f64, vt: f64, phase: f64) -> Result<(f64, f64, f6
     through_contact(&mut e, |e| e.wall_slots()[0].overlap[base] > 0.0)?;
     let k = e.kinematics()[0];
     let per_vt = |x: f64| if vt == 0.0 { 0.0 } else { x / vt };
-    Ok((k.v.z / vn, per_vt(k.v.x), per_vt(k.w.y * super::params::RADIUS)))
+    Ok((
+        k.v.z / vn,
+        per_vt(k.v.x),
+        per_vt(k.omega.y * super::params::RADIUS),
+    ))
 }
 
 /// Collisions at step `dt` (the model otherwise `base`'s, without gravity, quasi-2D), each averaged over
@@ -100,7 +104,7 @@ pub fn collisions(base: &Params, dt: f64, phases: usize) -> Result<CollisionOutc
         e_pair_range: (f64::INFINITY, f64::NEG_INFINITY),
         e_wall: 0.0,
         tangential: 0.0,
-        spin: 0.0,
+        rim_speed: 0.0,
     };
     for k in 0..phases {
         let phase = (k as f64 + 0.5) / phases as f64;
@@ -110,13 +114,13 @@ pub fn collisions(base: &Params, dt: f64, phases: usize) -> Result<CollisionOutc
         out.e_wall += base_impact(&p, 1.0, 0.0, phase)?.0;
         let (_, t, s) = base_impact(&p, 1.0, OBLIQUE_RATIO, phase)?;
         out.tangential += t;
-        out.spin += s;
+        out.rim_speed += s;
     }
     let n = phases as f64;
     out.e_pair /= n;
     out.e_wall /= n;
     out.tangential /= n;
-    out.spin /= n;
+    out.rim_speed /= n;
     Ok(out)
 }
 
@@ -138,13 +142,16 @@ pub fn collision_table(base: &Params, dts: &[f64], phases: usize) -> Result<Stri
         });
     }
     let (f1, f2) = (rows[rows.len() - 1], rows[rows.len() - 2]);
-    let (t0, s0) = (2.0 * f1.tangential - f2.tangential, 2.0 * f1.spin - f2.spin);
+    let (t0, s0) = (
+        2.0 * f1.tangential - f2.tangential,
+        2.0 * f1.rim_speed - f2.rim_speed,
+    );
     let errors = |r: &CollisionOutcome| {
         [
             r.e_pair - e_pair0,
             r.e_wall - e_wall0,
             r.tangential - t0,
-            r.spin - s0,
+            r.rim_speed - s0,
         ]
     };
     let mut s = format!(
@@ -190,7 +197,7 @@ pub fn collision_table(base: &Params, dts: &[f64], phases: usize) -> Result<Stri
             r.tangential,
             err[2],
             o(2),
-            r.spin,
+            r.rim_speed,
             err[3],
             o(3),
         );

@@ -9,7 +9,8 @@
 //! | `normal`        | n, unit vector from j to i | –                    |
 //! | `overlap`       | δ = d − \|r_ij\|           | d                    |
 //! | `rel_velocity`  | v_i − v_j (centres)        | sqrt(g d)            |
-//! | `spin`          | r_i ω_i + r_j ω_j          | sqrt(g d)            |
+//! | `omega_sum`     | ω_i + ω_j (wall: ω_i)      | sqrt(g/d)            |
+//! | `radius`        | r, the lever arm           | d                    |
 //! | `m_eff`         | m_i m_j/(m_i+m_j); wall: m_i | m                  |
 //! | `kn`, `kt`      | k_n, k_s = (2/7) k_n       | m g / d              |
 //! | `gamma_n/t`     | γ_n, γ_s per unit m_eff    | 1/sqrt(d/g)          |
@@ -21,10 +22,12 @@
 //! - ξ += v_t dt, then ξ is projected onto the plane normal to the current n (its length is not preserved);
 //! - the Coulomb cap compares |F_t| with μ |F_n|, F_n including its damping part; on slip ξ is reset to the
 //!   value that reproduces the capped force, ξ = −(F_t,capped + m_eff γ_t v_t)/k_t;
-//! - lever arms are the radius, not reduced by the overlap (in `spin` and in the torque −r n × F_t).
+//! - lever arms are the radius, not reduced by the overlap, chosen here once: the rim velocity is
+//!   r (ω_i + ω_j) (equal radii) and the torque −r n × F_t; callers pass the angular velocities.
 
 use nalgebra::Vector3;
 
+use super::params::{Params, RADIUS};
 use super::simd::lanes::{Real, V3};
 
 /// Constants of the contact law (identical for grain–grain and grain–wall contacts, paper Sec. II).
@@ -40,6 +43,22 @@ pub struct ContactLaw {
     pub gamma_t: f64,
     /// Friction coefficient μ.
     pub mu: f64,
+    /// Lever arm of every contact [d]: the grains' radius (monodisperse), not reduced by the overlap.
+    pub radius: f64,
+}
+
+impl ContactLaw {
+    /// The law of `params` (paper Sec. II): its stiffnesses, dampings and friction, lever arm d/2.
+    pub fn of(params: &Params) -> ContactLaw {
+        ContactLaw {
+            kn: params.kn,
+            kt: params.kt,
+            gamma_n: params.gamma_n,
+            gamma_t: params.gamma_t,
+            mu: params.mu,
+            radius: RADIUS,
+        }
+    }
 }
 
 /// Geometry and kinematics of one contact, seen from grain i.
@@ -51,8 +70,8 @@ pub struct ContactInput {
     pub overlap: f64,
     /// Relative velocity of the centres, v_i − v_j (v_j = wall velocity for a wall).
     pub rel_velocity: Vector3<f64>,
-    /// r_i ω_i + r_j ω_j (r_i ω_i for a wall, which does not rotate).
-    pub spin: Vector3<f64>,
+    /// ω_i + ω_j (ω_i for a wall, which does not rotate); the law applies the lever arm.
+    pub omega_sum: Vector3<f64>,
     /// Effective mass.
     pub m_eff: f64,
 }
@@ -64,6 +83,8 @@ pub struct ContactForce {
     pub normal: Vector3<f64>,
     /// Tangential force on i, F_t.
     pub tangential: Vector3<f64>,
+    /// Torque on i, −r n × F_t (the same for j, whose lever and force both flip).
+    pub torque: Vector3<f64>,
 }
 
 impl ContactLaw {
@@ -78,11 +99,11 @@ impl ContactLaw {
         update_history: bool,
     ) -> ContactForce {
         let mut h = V3::from(*history);
-        let (normal, tangential) = self.force_lanes::<f64>(
+        let (normal, tangential, torque) = self.hooke_history::<f64>(
             V3::from(c.normal),
             c.overlap,
             V3::from(c.rel_velocity),
-            V3::from(c.spin),
+            V3::from(c.omega_sum),
             c.m_eff,
             &mut h,
             dt,
@@ -92,30 +113,32 @@ impl ContactLaw {
         ContactForce {
             normal: normal.into(),
             tangential: tangential.into(),
+            torque: torque.into(),
         }
     }
 
     /// The law itself, for one contact (`R = f64`) or several side by side (`R = F4`, see `sim::simd::lanes`): the
     /// same IEEE operations in the same order either way, so both give the same bits. Returns the normal
-    /// and tangential forces on i; `history` is ξ.
+    /// and tangential forces on i and the torque on i; `history` is ξ.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    pub fn force_lanes<R: Real>(
+    pub fn hooke_history<R: Real>(
         &self,
         n: V3<R>,
         overlap: R,
         rel_velocity: V3<R>,
-        spin: V3<R>,
+        omega_sum: V3<R>,
         m_eff: R,
         history: &mut V3<R>,
         dt: f64,
         update_history: bool,
-    ) -> (V3<R>, V3<R>) {
+    ) -> (V3<R>, V3<R>, V3<R>) {
+        let lever = R::splat(self.radius);
         // Normal part: F_n = k_n δ − m_eff γ_n v_n.
         let vn = rel_velocity.dot(n);
         let fn_scalar = R::splat(self.kn) * overlap - m_eff * R::splat(self.gamma_n) * vn;
-        // Tangential relative velocity of the contact points: v_t + n × (r_i ω_i + r_j ω_j).
-        let vt = rel_velocity - n * vn + n.cross(spin);
+        // Tangential relative velocity of the contact points: v_t + n × r (ω_i + ω_j).
+        let vt = rel_velocity - n * vn + n.cross(omega_sum * lever);
         let mut xi = *history;
         if update_history {
             xi = xi + vt * R::splat(dt);
@@ -138,7 +161,8 @@ impl ContactLaw {
         if update_history {
             *history = xi;
         }
-        (n * fn_scalar, ft)
+        // As `torque`: −(n × F_t) r.
+        (n * fn_scalar, ft, -(n.cross(ft)) * lever)
     }
 }
 
@@ -155,7 +179,7 @@ pub struct AxisForce {
 
 impl ContactLaw {
     /// The law for a contact whose normal `c.normal` is ±e_A (the walls of the cell, `A` = 0, 1, 2 for x,
-    /// y, z), with the torque on a grain of radius `radius`: the bits of `force` and `torque` in every
+    /// y, z), with the torque on the grain: the bits of `force` and `torque` in every
     /// value the engine keeps (history, total and tangential force), and the same torque up to the signs
     /// of its zero components, which only ever add to a sum.
     ///
@@ -173,10 +197,10 @@ impl ContactLaw {
         history: &mut Vector3<f64>,
         dt: f64,
         update_history: bool,
-        radius: f64,
     ) -> AxisForce {
+        let radius = self.radius;
         let (b, cc) = ((A + 1) % 3, (A + 2) % 3);
-        let (n, r, w) = (c.normal, c.rel_velocity, c.spin);
+        let (n, r, w) = (c.normal, c.rel_velocity, c.omega_sum * radius);
         let xi = *history;
         let exact = update_history
             && r[A] != 0.0
@@ -191,11 +215,11 @@ impl ContactLaw {
             return AxisForce {
                 total: f.normal + f.tangential,
                 tangential: f.tangential,
-                torque: torque(radius, &n, &f.tangential),
+                torque: f.torque,
             };
         }
         let s = n[A];
-        // The steps of `force_lanes` with the zero products left out (see above).
+        // The steps of `hooke_history` with the zero products left out (see above).
         let vn = r[A] * s;
         let fn_scalar = self.kn * c.overlap - c.m_eff * self.gamma_n * vn;
         let vt_b = r[b] - w[cc] * s;
@@ -271,6 +295,7 @@ mod tests {
             gamma_n: 150.0,
             gamma_t: 100.0,
             mu: 0.5,
+            radius: 0.5,
         }
     }
 
@@ -308,7 +333,7 @@ mod tests {
                 normal: n,
                 overlap: 10f64.powf(rng.random_range(-8.0..-2.0)),
                 rel_velocity: v3(&mut rng),
-                spin: v3(&mut rng),
+                omega_sum: v3(&mut rng),
                 m_eff: 1.0,
             };
             // A wall history is tangential: its normal component is a zero of either sign.
@@ -319,9 +344,9 @@ mod tests {
             let (mut h_ref, mut h_axis) = (h0, h0);
             let f = l.force(&c, &mut h_ref, 1e-4, update);
             let f_axis = match a {
-                0 => l.force_axis::<0>(&c, &mut h_axis, 1e-4, update, 0.5),
-                1 => l.force_axis::<1>(&c, &mut h_axis, 1e-4, update, 0.5),
-                _ => l.force_axis::<2>(&c, &mut h_axis, 1e-4, update, 0.5),
+                0 => l.force_axis::<0>(&c, &mut h_axis, 1e-4, update),
+                1 => l.force_axis::<1>(&c, &mut h_axis, 1e-4, update),
+                _ => l.force_axis::<2>(&c, &mut h_axis, 1e-4, update),
             };
             let bits = |v: &Vector3<f64>| v.map(f64::to_bits);
             let ctx = format!("case {case}: n {n:?}, input {c:?}, history {h0:?}");
@@ -333,7 +358,7 @@ mod tests {
             );
             assert_eq!(bits(&f_axis.tangential), bits(&f.tangential), "tangential, {ctx}");
             assert_eq!(f_axis.torque, torque(0.5, &n, &f.tangential), "torque, {ctx}");
-            let all_nonzero = c.rel_velocity.iter().chain(c.spin.iter()).all(|&x| x != 0.0);
+            let all_nonzero = c.rel_velocity.iter().chain(c.omega_sum.iter()).all(|&x| x != 0.0);
             general += usize::from(!all_nonzero || !update);
             sliding += usize::from(f.tangential.norm() >= 0.999 * l.mu * f.normal.norm());
         }
@@ -348,7 +373,7 @@ mod tests {
             normal: Vector3::z(),
             overlap: 1e-5,
             rel_velocity: Vector3::zeros(),
-            spin: Vector3::zeros(),
+            omega_sum: Vector3::zeros(),
             m_eff: 1.0,
         };
         let mut h = Vector3::zeros();
@@ -364,7 +389,7 @@ mod tests {
             normal: Vector3::z(),
             overlap: 1e-4,
             rel_velocity: Vector3::new(2.0, 0.5, 0.0),
-            spin: Vector3::zeros(),
+            omega_sum: Vector3::zeros(),
             m_eff: 0.5,
         };
         let mut h = Vector3::new(0.01, 0.0, 0.0);
@@ -391,7 +416,7 @@ mod tests {
                 normal: n,
                 overlap: 2e-4,
                 rel_velocity: v,
-                spin: s,
+                omega_sum: s,
                 m_eff: 0.5,
             },
             &mut hi,
@@ -403,7 +428,7 @@ mod tests {
                 normal: -n,
                 overlap: 2e-4,
                 rel_velocity: -v,
-                spin: s,
+                omega_sum: s,
                 m_eff: 0.5,
             },
             &mut hj,

@@ -12,5 +12,5 @@ pub mod reference;
 pub mod simd;
 
 pub use cell::{Drive, Wall};
-pub use engine::{ContactRecord, Engine, Kinematics, KineticEnergy};
+pub use engine::{Body, ContactRecord, Engine, Kinematics, KineticEnergy};
 pub use params::{Model, Params};

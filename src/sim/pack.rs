@@ -222,7 +222,7 @@ impl StaticCriterion {
     /// Mean over grains of |net force| [m g] at the last force evaluation (0 for an empty engine).
     pub fn mean_net_force(&self, engine: &Engine) -> f64 {
         let weight = MASS * engine.params().gravity;
-        let sum: f64 = engine.loads().iter().map(|l| l.f.norm()).sum();
+        let sum: f64 = engine.loads().iter().map(|l| l.force.norm()).sum();
         sum / (engine.len().max(1) as f64 * weight)
     }
 

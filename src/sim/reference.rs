@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use nalgebra::Vector3;
 
 use super::cell::{Cell, Drive};
-use super::contact::{ContactInput, ContactLaw, pair_geometry, torque};
+use super::contact::{ContactInput, ContactLaw, pair_geometry};
 use super::engine::{Engine, Kinematics, Loads};
 use super::params::{DIAMETER, MASS, Model, RADIUS};
 
@@ -19,13 +19,7 @@ pub fn brute_force_loads(
     wall_history: &mut [[Vector3<f64>; super::cell::N_WALLS]],
 ) -> Vec<Loads> {
     let p = engine.params();
-    let law = ContactLaw {
-        kn: p.kn,
-        kt: p.kt,
-        gamma_n: p.gamma_n,
-        gamma_t: p.gamma_t,
-        mu: p.mu,
-    };
+    let law = ContactLaw::of(p);
     let cell = Cell {
         width: p.width,
         thickness: p.thickness,
@@ -40,8 +34,8 @@ pub fn brute_force_loads(
     let n = kin.len();
     let mut out = vec![
         Loads {
-            f: Vector3::new(0.0, 0.0, -MASS * p.gravity),
-            t: Vector3::zeros()
+            force: Vector3::new(0.0, 0.0, -MASS * p.gravity),
+            torque: Vector3::zeros()
         };
         n
     ];
@@ -56,16 +50,16 @@ pub fn brute_force_loads(
                 normal,
                 overlap,
                 rel_velocity: kin[i].v - kin[j].v,
-                spin: (kin[i].w + kin[j].w) * RADIUS,
+                omega_sum: kin[i].omega + kin[j].omega,
                 m_eff: 0.5 * MASS,
             };
             let h = pair_history.entry(key).or_insert_with(Vector3::zeros);
             let f = law.force(&input, h, p.dt, true);
-            let tq = torque(RADIUS, &normal, &f.tangential);
-            out[i].f += f.normal + f.tangential;
-            out[j].f -= f.normal + f.tangential;
-            out[i].t += tq;
-            out[j].t += tq;
+            let tq = f.torque;
+            out[i].force += f.normal + f.tangential;
+            out[j].force -= f.normal + f.tangential;
+            out[i].torque += tq;
+            out[j].torque += tq;
         }
     }
     for i in 0..n {
@@ -80,12 +74,12 @@ pub fn brute_force_loads(
                 normal,
                 overlap: RADIUS - dist,
                 rel_velocity: kin[i].v - Vector3::new(0.0, 0.0, v_cell),
-                spin: kin[i].w * RADIUS,
+                omega_sum: kin[i].omega,
                 m_eff: MASS,
             };
             let f = law.force(&input, h, p.dt, true);
-            out[i].f += f.normal + f.tangential;
-            out[i].t += torque(RADIUS, &normal, &f.tangential);
+            out[i].force += f.normal + f.tangential;
+            out[i].torque += f.torque;
         }
     }
     out

@@ -48,7 +48,7 @@ pub fn poured(params: Params, n: usize, seed: u64, steps: u64, threads: usize) -
 pub fn state_bits(e: &Engine) -> Vec<u64> {
     let mut out = Vec::new();
     for k in e.kinematics() {
-        for v in [k.x, k.v, k.w] {
+        for v in [k.x, k.v, k.omega] {
             out.extend(v.iter().map(|c| c.to_bits()));
         }
     }

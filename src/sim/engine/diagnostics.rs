@@ -4,7 +4,7 @@
 use nalgebra::Vector3;
 
 use super::Kinematics;
-use super::{ContactRecord, Engine, INITIAL_OVERLAP_TOLERANCE, KineticEnergy};
+use super::{Body, ContactRecord, Engine, INITIAL_OVERLAP_TOLERANCE, KineticEnergy};
 use crate::error::{Error, Result};
 use crate::sim::cell::{Cell, N_WALLS, WALLS};
 use crate::sim::params::{INERTIA, MASS, RADIUS};
@@ -15,7 +15,7 @@ impl Engine {
         let (mut t, mut r) = (0.0, 0.0);
         for k in &self.kin {
             t += k.v.norm_squared();
-            r += k.w.norm_squared();
+            r += k.omega.norm_squared();
         }
         let n = self.kin.len() as f64;
         KineticEnergy {
@@ -49,7 +49,7 @@ impl Engine {
                 let n = (xi - self.kin[p.j as usize].x).normalize();
                 out.push(ContactRecord {
                     i: p.i,
-                    j: i64::from(p.j),
+                    other: Body::Grain(p.j),
                     point: xi - n * (RADIUS - 0.5 * p.overlap),
                     normal: p.force - p.tangential,
                     tangential: p.tangential,
@@ -65,7 +65,7 @@ impl Engine {
                     let (_, n) = self.cell.distance(w, &self.kin[i].x, z_cell);
                     out.push(ContactRecord {
                         i: i as u32,
-                        j: w.code(),
+                        other: Body::Wall(w),
                         point: self.kin[i].x - n * (RADIUS - 0.5 * s.overlap[k]),
                         normal: s.force[k] - s.tangential[k],
                         tangential: s.tangential[k],
@@ -86,7 +86,7 @@ impl Engine {
                 !(k.x
                     .iter()
                     .chain(k.v.iter())
-                    .chain(k.w.iter())
+                    .chain(k.omega.iter())
                     .all(|c| c.is_finite()))
             })
             .map(|(i, _)| i)

@@ -24,7 +24,7 @@ pub(super) struct DriftConsts {
 with_avx2! {
     /// Opening half-kick and drift; returns the largest squared displacement since the last list build,
     /// whether the state stayed finite, and the grains still free.
-    pub(super) fn drift_kernel, drift_kernel_avx2 => drift_kernel_body<const OPT: bool>(
+    pub(super) fn drift_kernel, drift_kernel_avx2 => drift_kernel_body<const WITH_OPTIONS: bool>(
         kin: &mut [Kinematics],
         loads: &[Loads],
         reference: &[Vector3<f64>],
@@ -35,7 +35,7 @@ with_avx2! {
 }
 
 #[inline(always)]
-fn drift_kernel_body<const OPT: bool>(
+fn drift_kernel_body<const WITH_OPTIONS: bool>(
     kin: &mut [Kinematics],
     loads: &[Loads],
     reference: &[Vector3<f64>],
@@ -49,12 +49,12 @@ fn drift_kernel_body<const OPT: bool>(
     let mut finite = true;
     let mut still_free = 0;
     for (k, ((g, l), r)) in kin.iter_mut().zip(loads).zip(reference).enumerate() {
-        if OPT && d.any_asleep && sleepers[k].asleep {
+        if WITH_OPTIONS && d.any_asleep && sleepers[k].asleep {
             // Frozen; it still counts for the list's displacement test.
             max_sq = max_sq.max((g.x - r).norm_squared());
             continue;
         }
-        if OPT && d.any_free && free[k].until > 0 {
+        if WITH_OPTIONS && d.any_free && free[k].until > 0 {
             let f = &mut free[k];
             if f.until > d.step {
                 // On its parabola, within skin/2 of its place at the build by construction.
@@ -65,15 +65,15 @@ fn drift_kernel_body<const OPT: bool>(
             (g.x, g.v) = f.at(d.step, dt, d.gravity);
             f.until = 0;
         }
-        half_kick(g, l.f, l.t, half, planar);
+        half_kick(g, l.force, l.torque, half, planar);
         g.x += g.v * dt;
-        if OPT && d.predict {
+        if WITH_OPTIONS && d.predict {
             // The forces see v_{n+1/2} + (δt/2) a_n, an O(δt²) estimate of v_{n+1}.
-            half_kick(g, l.f, l.t, half, planar);
+            half_kick(g, l.force, l.torque, half, planar);
         }
         let d2 = (g.x - r).norm_squared();
         // NaN fails every comparison: `d2 <= f64::MAX` is false for NaN and infinity.
-        finite &= d2 <= f64::MAX && g.w.norm_squared() <= f64::MAX;
+        finite &= d2 <= f64::MAX && g.omega.norm_squared() <= f64::MAX;
         max_sq = max_sq.max(d2);
     }
     (max_sq, finite, still_free)

@@ -99,7 +99,7 @@ impl Engine {
             // The velocity at the step: the closing half-kick is gravity's alone (with predicted
             // velocities, gravity's less the last load's, which the drift already added).
             let v = if predict {
-                k.v + (gravity - l.f) * (0.5 * dt / MASS)
+                k.v + (gravity - l.force) * (0.5 * dt / MASS)
             } else {
                 k.v + gravity * (kick / MASS)
             };
@@ -128,8 +128,8 @@ impl Engine {
                 v0: v,
             };
             // Gravity alone acts on it: the load its first stepped half-kick after the window uses.
-            l.f = gravity;
-            l.t = Vector3::zeros();
+            l.force = gravity;
+            l.torque = Vector3::zeros();
             n_free += 1;
         }
         self.n_free = n_free;
@@ -200,7 +200,7 @@ impl Engine {
         let t = k as f64 * self.params.dt;
         let planar = self.params.model == Model::Planar;
         for (g, l) in self.kin.iter_mut().zip(&self.loads) {
-            let a = l.f / MASS;
+            let a = l.force / MASS;
             g.x += g.v * t + a * (0.5 * t * t);
             g.v += a * t;
             if planar {

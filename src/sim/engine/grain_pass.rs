@@ -1,5 +1,5 @@
 //! The per-grain pass: wall contacts, the fixed-order sum of the grain's pair forces, gravity and
-//! external force, then the closing half-kick; the sleep and free-flight options ride in the `OPT` build.
+//! external force, then the closing half-kick; the sleep, free-flight and prediction code is in the `WITH_OPTIONS` build only.
 
 use nalgebra::Vector3;
 
@@ -15,7 +15,7 @@ use crate::sim::simd::with_avx2;
 with_avx2! {
     /// Per grain: wall contacts, the fixed-order sum of its pair forces, gravity, external force; then the
     /// closing half-kick if `kick`. `offset` is the id of the first grain of the chunk.
-    pub(super) fn grain_kernel, grain_kernel_avx2 => grain_kernel_body<const OPT: bool>(
+    pub(super) fn grain_kernel, grain_kernel_avx2 => grain_kernel_body<const WITH_OPTIONS: bool>(
         offset: usize,
         kin: &mut [Kinematics],
         loads: &mut [Loads],
@@ -31,7 +31,7 @@ with_avx2! {
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn grain_kernel_body<const OPT: bool>(
+fn grain_kernel_body<const WITH_OPTIONS: bool>(
     offset: usize,
     kin: &mut [Kinematics],
     loads: &mut [Loads],
@@ -54,7 +54,7 @@ fn grain_kernel_body<const OPT: bool>(
         .enumerate()
     {
         let i = offset + k;
-        if OPT {
+        if WITH_OPTIONS {
             let s = &sleepers[k];
             if c.sleep.is_some() && c.skip_sleeping && s.asleep && !s.active {
                 // Nothing around it moved: its forces are those of the last evaluation.
@@ -73,7 +73,7 @@ fn grain_kernel_body<const OPT: bool>(
         if c.damping > 0.0 {
             // Settle acceleration (opt-in): a drag on the half-step velocities, as LAMMPS `fix viscous`.
             f -= g.v * (MASS * c.damping);
-            t -= g.w * (INERTIA * c.damping);
+            t -= g.omega * (INERTIA * c.damping);
         }
         for p in &pairs[nl.row_start[i] as usize..nl.row_start[i + 1] as usize] {
             f += p.force;
@@ -95,12 +95,12 @@ fn grain_kernel_body<const OPT: bool>(
         }
         let (f, t) = (acc.0, acc.1);
         max_overlap = acc.2;
-        let (f_old, t_old) = (load.f, load.t);
-        load.f = f;
-        load.t = t;
+        let (f_old, t_old) = (load.force, load.torque);
+        load.force = f;
+        load.torque = t;
         // A grain asleep at the drift got no predicted half-kick.
-        let mut predicted = OPT && c.predict;
-        if let Some(rule) = c.sleep.as_ref().filter(|_| OPT && sleepers[k].asleep) {
+        let mut predicted = WITH_OPTIONS && c.predict;
+        if let Some(rule) = c.sleep.as_ref().filter(|_| WITH_OPTIONS && sleepers[k].asleep) {
             let s = &mut sleepers[k];
             let fw2 = rule.wake_force * rule.wake_force;
             if f.norm_squared() <= fw2 && (t / RADIUS).norm_squared() <= fw2 {
@@ -117,9 +117,9 @@ fn grain_kernel_body<const OPT: bool>(
         } else if kick {
             half_kick(g, f, t, half, c.planar);
         }
-        if let Some(rule) = c.sleep.as_ref().filter(|_| OPT) {
+        if let Some(rule) = c.sleep.as_ref().filter(|_| WITH_OPTIONS) {
             let vs2 = rule.speed * rule.speed;
-            let quiet = g.v.norm_squared() < vs2 && (g.w * RADIUS).norm_squared() < vs2;
+            let quiet = g.v.norm_squared() < vs2 && (g.omega * RADIUS).norm_squared() < vs2;
             let s = &mut sleepers[k];
             s.quiet = if quiet { s.quiet.saturating_add(1) } else { 0 };
         }
@@ -131,11 +131,11 @@ fn grain_kernel_body<const OPT: bool>(
 #[inline(always)]
 pub(super) fn half_kick(g: &mut Kinematics, f: Vector3<f64>, t: Vector3<f64>, half: f64, planar: bool) {
     g.v += f * (half / MASS);
-    g.w += t * (half / INERTIA);
+    g.omega += t * (half / INERTIA);
     if planar {
         g.v.y = 0.0;
-        g.w.x = 0.0;
-        g.w.z = 0.0;
+        g.omega.x = 0.0;
+        g.omega.z = 0.0;
     }
 }
 
@@ -157,14 +157,14 @@ fn wall_contact(
             normal,
             overlap,
             rel_velocity: g.v - Vector3::new(0.0, 0.0, c.v_cell),
-            spin: g.w * RADIUS,
+            omega_sum: g.omega,
             m_eff: MASS, // the wall's mass is infinite (LAMMPS fix wall/gran: meff = m_i)
         };
         let (h, dt, update) = (&mut ws.history[s], c.dt, c.update_history);
         let cf = match w {
-            Wall::Left | Wall::Right => c.law.force_axis::<0>(&input, h, dt, update, RADIUS),
-            Wall::Front | Wall::Back => c.law.force_axis::<1>(&input, h, dt, update, RADIUS),
-            Wall::Base => c.law.force_axis::<2>(&input, h, dt, update, RADIUS),
+            Wall::Left | Wall::Right => c.law.force_axis::<0>(&input, h, dt, update),
+            Wall::Front | Wall::Back => c.law.force_axis::<1>(&input, h, dt, update),
+            Wall::Base => c.law.force_axis::<2>(&input, h, dt, update),
         };
         ws.force[s] = cf.total;
         ws.tangential[s] = cf.tangential;

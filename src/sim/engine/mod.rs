@@ -39,7 +39,9 @@ pub(in crate::sim) mod pairs;
 mod state;
 pub(in crate::sim) mod step;
 
-pub use state::{ContactRecord, Kinematics, KineticEnergy, Loads, SleepRule, SleepSlot, Snapshot, WallSlots};
+pub use state::{
+    Body, ContactRecord, Kinematics, KineticEnergy, Loads, SleepRule, SleepSlot, Snapshot, WallSlots,
+};
 
 use nalgebra::Vector3;
 
@@ -186,13 +188,7 @@ impl Engine {
     ) -> Result<Engine> {
         let n = kin.len();
         Ok(Engine {
-            law: ContactLaw {
-                kn: params.kn,
-                kt: params.kt,
-                gamma_n: params.gamma_n,
-                gamma_t: params.gamma_t,
-                mu: params.mu,
-            },
+            law: ContactLaw::of(&params),
             cell: cell_of(&params),
             params,
             kin,
@@ -301,7 +297,7 @@ impl Engine {
     pub fn set_angular_velocity(&mut self, i: usize, w: Vector3<f64>) {
         self.free_until = 0;
         self.wake(i);
-        self.kin[i].w = w;
+        self.kin[i].omega = w;
         self.apply_constraints(i);
     }
     /// Sets a viscous drag −c m v, −c I ω on every grain (rate `c` [1/time], 0 = none). Used only to
@@ -407,8 +403,8 @@ impl Engine {
         if self.params.model == Model::Planar {
             let k = &mut self.kin[i];
             k.v.y = 0.0;
-            k.w.x = 0.0;
-            k.w.z = 0.0;
+            k.omega.x = 0.0;
+            k.omega.z = 0.0;
         }
     }
 

@@ -4,7 +4,7 @@
 pub(in crate::sim) use super::step::StepConsts;
 use super::{Kinematics, SleepSlot};
 use crate::sim::neighbor::PairSlot;
-use crate::sim::params::{DIAMETER, MASS, RADIUS};
+use crate::sim::params::{DIAMETER, MASS};
 #[cfg(target_arch = "x86_64")]
 use crate::sim::simd::avx2::contact_lanes_avx2;
 use crate::sim::simd::lanes::{LANES, Real, V3};
@@ -28,36 +28,36 @@ pub(super) fn pair_kernel(
 }
 
 with_avx2! {
-    fn pair_kernel_simd, pair_kernel_avx2 => pair_kernel_body<const SKIP: bool>(
+    fn pair_kernel_simd, pair_kernel_avx2 => pair_kernel_body<const SKIP_SLEEPING: bool>(
         pairs: &mut [PairSlot],
         kin: &[Kinematics],
         sl: &[SleepSlot],
         c: &StepConsts,
-        wide: bool,
+        use_avx2: bool,
     ) -> f64
 }
 
 /// Per block of pairs, two passes: the distance test over every listed pair (a contact that opened drops
 /// its history), then the contact law on the touching pairs, `LANES` at a time (module `sim::simd::lanes`: the same
 /// bits as one at a time). With sleeping grains, a pair of two sleeping grains keeps its slot: neither
-/// moved, so the law would give the same force. `wide`: the law may go through `contact_lanes_avx2`, which
-/// it does when the CPU has AVX2; else (and with `wide = false`) through the portable `contact_lanes`.
+/// moved, so the law would give the same force. `use_avx2`: the law may go through `contact_lanes_avx2`, which
+/// it does when the CPU has AVX2; else (and with `use_avx2 = false`) through the portable `contact_lanes`.
 #[inline(always)]
-fn pair_kernel_body<const SKIP: bool>(
+fn pair_kernel_body<const SKIP_SLEEPING: bool>(
     pairs: &mut [PairSlot],
     kin: &[Kinematics],
     sl: &[SleepSlot],
     c: &StepConsts,
-    wide: bool,
+    use_avx2: bool,
 ) -> f64 {
     let mut max_overlap = 0.0f64;
     let mut touching = [0u32; PAIR_CHUNK];
     // The one check: no caller can pick the AVX2 path on a CPU without it.
-    let wide = wide && avx2();
+    let use_avx2 = use_avx2 && avx2();
     for block in pairs.chunks_mut(PAIR_CHUNK) {
         let mut nt = 0;
         for (k, p) in block.iter_mut().enumerate() {
-            if SKIP && sl[p.i as usize].asleep && sl[p.j as usize].asleep {
+            if SKIP_SLEEPING && sl[p.i as usize].asleep && sl[p.j as usize].asleep {
                 continue;
             }
             let d = kin[p.i as usize].x - kin[p.j as usize].x;
@@ -71,8 +71,8 @@ fn pair_kernel_body<const SKIP: bool>(
         }
         for group in touching[..nt].chunks(LANES) {
             #[cfg(target_arch = "x86_64")]
-            if wide {
-                // SAFETY: `wide` only when the CPU has AVX2 (checked above).
+            if use_avx2 {
+                // SAFETY: `use_avx2` only when the CPU has AVX2 (checked above).
                 max_overlap = max_overlap.max(unsafe { contact_lanes_avx2(block, group, kin, c) });
                 continue;
             }
@@ -82,14 +82,14 @@ fn pair_kernel_body<const SKIP: bool>(
     max_overlap
 }
 
-/// The law of a pair from d = x_i − x_j, v_i − v_j, (ω_i + ω_j) r and the history ξ (updated): the force,
-/// its tangential part and the torque on i, and the overlap; as `pair_geometry`, `ContactLaw::force` and
-/// `torque` compute them, for one pair or several in lanes.
+/// The law of a pair from d = x_i − x_j, v_i − v_j, ω_i + ω_j and the history ξ (updated): the force,
+/// its tangential part and the torque on i, and the overlap; as `pair_geometry` and `ContactLaw::force`
+/// compute them, for one pair or several in lanes.
 #[inline(always)]
 pub(in crate::sim) fn pair_law<R: Real>(
     d: V3<R>,
     rel: V3<R>,
-    spin: V3<R>,
+    omega_sum: V3<R>,
     hist: &mut V3<R>,
     c: &StepConsts,
 ) -> (V3<R>, V3<R>, V3<R>, R) {
@@ -98,11 +98,9 @@ pub(in crate::sim) fn pair_law<R: Real>(
     let n = d * (R::splat(1.0) / r);
     let overlap = R::splat(DIAMETER) - r;
     let m_eff = R::splat(0.5 * MASS);
-    let (fn_vec, ft) = c
-        .law
-        .force_lanes(n, overlap, rel, spin, m_eff, hist, c.dt, c.update_history);
-    // As `torque`: −(n × F_t) r.
-    let tq = -(n.cross(ft)) * R::splat(RADIUS);
+    let (fn_vec, ft, tq) =
+        c.law
+            .hooke_history(n, overlap, rel, omega_sum, m_eff, hist, c.dt, c.update_history);
     (fn_vec + ft, ft, tq, overlap)
 }
 
@@ -110,16 +108,16 @@ pub(in crate::sim) fn pair_law<R: Real>(
 /// group repeats its first pair in the spare lanes, whose results are dropped. Returns the largest overlap.
 #[inline(always)]
 fn contact_lanes(block: &mut [PairSlot], group: &[u32], kin: &[Kinematics], c: &StepConsts) -> f64 {
-    let (mut d, mut rel, mut spin, mut hist) = (V3::zeros(), V3::zeros(), V3::zeros(), V3::zeros());
+    let (mut d, mut rel, mut omega_sum, mut hist) = (V3::zeros(), V3::zeros(), V3::zeros(), V3::zeros());
     for l in 0..LANES {
         let p = &block[group[if l < group.len() { l } else { 0 }] as usize];
         let (a, b) = (&kin[p.i as usize], &kin[p.j as usize]);
         d.set_lane(l, &(a.x - b.x));
         rel.set_lane(l, &(a.v - b.v));
-        spin.set_lane(l, &((a.w + b.w) * RADIUS));
+        omega_sum.set_lane(l, &(a.omega + b.omega));
         hist.set_lane(l, &p.history);
     }
-    let (force, ft, tq, overlap) = pair_law(d, rel, spin, &mut hist, c);
+    let (force, ft, tq, overlap) = pair_law(d, rel, omega_sum, &mut hist, c);
     let mut max_overlap = 0.0f64;
     for (l, &k) in group.iter().enumerate() {
         let p = &mut block[k as usize];
@@ -139,7 +137,7 @@ mod tests {
     use crate::sim::contact::{ContactInput, pair_geometry, torque};
     use crate::sim::engine::Engine;
     use crate::sim::pack::{DEFAULT_AREA_FRACTION, random_column};
-    use crate::sim::params::Params;
+    use crate::sim::params::{Params, RADIUS};
     use nalgebra::Vector3;
 
     /// The one-at-a-time evaluation the lane kernel replaces: `pair_geometry`, `ContactLaw::force`, `torque`.
@@ -154,13 +152,14 @@ mod tests {
                 normal,
                 overlap,
                 rel_velocity: a.v - b.v,
-                spin: (a.w + b.w) * RADIUS,
+                omega_sum: a.omega + b.omega,
                 m_eff: 0.5 * MASS,
             };
             let f = c.law.force(&input, &mut p.history, c.dt, c.update_history);
             p.force = f.normal + f.tangential;
             p.tangential = f.tangential;
             p.torque = torque(RADIUS, &normal, &f.tangential);
+            assert_eq!(p.torque, f.torque, "the law's torque is −r n × F_t");
             p.overlap = overlap;
         }
     }

@@ -3,7 +3,7 @@
 
 use nalgebra::Vector3;
 
-use crate::sim::cell::{Drive, N_WALLS};
+use crate::sim::cell::{Drive, N_WALLS, Wall};
 use crate::sim::neighbor::PairSlot;
 
 /// Position, velocity and angular velocity of one grain (`repr(C)`: the AVX2 gather of the pair kernel
@@ -16,16 +16,16 @@ pub struct Kinematics {
     /// Velocity [sqrt(g d)].
     pub v: Vector3<f64>,
     /// Angular velocity [sqrt(g/d)].
-    pub w: Vector3<f64>,
+    pub omega: Vector3<f64>,
 }
 
 /// Total force and torque on one grain from the last force evaluation (gravity and external force included).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Loads {
     /// Force [m g].
-    pub f: Vector3<f64>,
+    pub force: Vector3<f64>,
     /// Torque [m g d].
-    pub t: Vector3<f64>,
+    pub torque: Vector3<f64>,
 }
 
 /// Contact state of one grain with each wall (indexed by `Wall as usize`).
@@ -80,13 +80,22 @@ impl KineticEnergy {
     }
 }
 
+/// The second body of a contact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Body {
+    /// Grain j.
+    Grain(u32),
+    /// A wall of the cell.
+    Wall(Wall),
+}
+
 /// One contact of a configuration, as stored in contact tables.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactRecord {
     /// Grain i (the force is the force on i).
     pub i: u32,
-    /// Grain j ≥ 0, or a wall code (−1 base … −5 back, see `Wall::code`).
-    pub j: i64,
+    /// The second body: grain j > i, or a wall (the contact tables code it, `io::schema::wall`).
+    pub other: Body,
     /// Contact point, at d/2 − δ/2 from the centre of i along −n (midway through the overlap).
     pub point: Vector3<f64>,
     /// Normal force on i.

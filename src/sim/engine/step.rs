@@ -191,12 +191,12 @@ impl Engine {
                 && !s.asleep
                 && f.until == 0
                 && s.quiet >= rule.steps
-                && l.f.norm_squared() <= fw2
-                && (l.t / RADIUS).norm_squared() <= fw2
+                && l.force.norm_squared() <= fw2
+                && (l.torque / RADIUS).norm_squared() <= fw2
             {
                 s.asleep = true;
                 k.v = Vector3::zeros();
-                k.w = Vector3::zeros();
+                k.omega = Vector3::zeros();
                 fell = true;
             }
             s.active = !s.asleep;

@@ -5,7 +5,6 @@ use super::lanes::{Avx4, LANES, V3};
 use crate::sim::engine::Kinematics;
 use crate::sim::engine::pairs::{StepConsts, pair_law};
 use crate::sim::neighbor::PairSlot;
-use crate::sim::params::RADIUS;
 
 /// `contact_lanes` with AVX2: each 3-vector is one 4-wide load (the next field's first component rides
 /// along in the fourth lane and is dropped), the differences and sums are taken 4 components at a time, a
@@ -42,8 +41,7 @@ pub(in crate::sim) unsafe fn contact_lanes_avx2(
     }
     let v3 = |c: [__m256d; 4], k: usize| V3::new(Avx4(c[k]), Avx4(c[k + 1]), Avx4(c[k + 2]));
     let zero = _mm256_setzero_pd();
-    let (mut d, mut rel, mut spin, mut hist) = ([zero; 4], [zero; 4], [zero; 4], [zero; 4]);
-    let radius = _mm256_set1_pd(RADIUS);
+    let (mut d, mut rel, mut omega_sum, mut hist) = ([zero; 4], [zero; 4], [zero; 4], [zero; 4]);
     for l in 0..LANES {
         let p = &block[group[if l < group.len() { l } else { 0 }] as usize];
         let (a, b) = (&kin[p.i as usize], &kin[p.j as usize]);
@@ -57,7 +55,7 @@ pub(in crate::sim) unsafe fn contact_lanes_avx2(
             let load = |q: *const f64| _mm256_loadu_pd(q);
             d[l] = _mm256_sub_pd(load(pa), load(pb));
             rel[l] = _mm256_sub_pd(load(pa.add(3)), load(pb.add(3)));
-            spin[l] = _mm256_mul_pd(_mm256_add_pd(load(pa.add(5)), load(pb.add(5))), radius);
+            omega_sum[l] = _mm256_add_pd(load(pa.add(5)), load(pb.add(5)));
             hist[l] = load((p as *const PairSlot).cast::<f64>().add(1));
         }
     }
@@ -65,7 +63,7 @@ pub(in crate::sim) unsafe fn contact_lanes_avx2(
     let (force, ft, tq, overlap) = pair_law(
         v3(transpose(d), 0),
         v3(transpose(rel), 0),
-        v3(transpose(spin), 1),
+        v3(transpose(omega_sum), 1),
         &mut h,
         c,
     );

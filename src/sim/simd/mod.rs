@@ -37,7 +37,7 @@ pub(crate) use with_avx2;
 // The 4-wide loads and stores of the AVX2 pair law rely on these layouts (both `repr(C)`).
 const _: () = {
     use std::mem::{offset_of, size_of};
-    assert!(offset_of!(Kinematics, v) == 24 && offset_of!(Kinematics, w) == 48);
+    assert!(offset_of!(Kinematics, v) == 24 && offset_of!(Kinematics, omega) == 48);
     assert!(size_of::<Kinematics>() == 72);
     assert!(offset_of!(PairSlot, history) == 8 && offset_of!(PairSlot, force) == 32);
     assert!(offset_of!(PairSlot, tangential) == 56 && offset_of!(PairSlot, torque) == 80);
