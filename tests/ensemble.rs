@@ -7,7 +7,7 @@ use std::process::Command;
 
 use tapas::ensemble::statistics::{EnsembleParams, ensemble};
 use tapas::io::parquet::write_table;
-use tapas::io::schema::{self, ColumnData, TapRow, batch_from, ecol};
+use tapas::io::schema::{self, ColumnData, TapRow, batch_from, campaign_col};
 use tapas::io::table::Table;
 use tapas::run::config::RunConfig;
 
@@ -252,7 +252,7 @@ fn guard_rails_warn_and_count() {
     assert!(all.contains("h=15/realization=1 at Γ = 4: 1 of 5 taps"), "{all}");
     let flagged_total: u32 = {
         let s = schema::ensemble_schema();
-        let k = s.index_of(ecol::FLAGGED).unwrap();
+        let k = s.index_of(campaign_col::FLAGGED).unwrap();
         match &out.ensemble[k] {
             ColumnData::U32(v) => v.iter().sum(),
             _ => unreachable!(),

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use tapas::io::schema::{self, col, dcol};
+use tapas::io::schema::{self, run_col, stage_col};
 use tapas::io::table::Table;
 
 mod common;
@@ -85,7 +85,12 @@ fn analysed_sample() -> PathBuf {
 fn members(path: &Path) -> HashMap<u32, Vec<u32>> {
     let t = Table::read(path, &schema::layer_schema()).unwrap();
     let mut m: HashMap<u32, Vec<u32>> = HashMap::new();
-    for (tap, g) in t.u32(col::TAP).unwrap().iter().zip(t.u32(col::GRAIN).unwrap()) {
+    for (tap, g) in t
+        .u32(run_col::TAP)
+        .unwrap()
+        .iter()
+        .zip(t.u32(run_col::GRAIN).unwrap())
+    {
         m.entry(*tap).or_default().push(*g);
     }
     m
@@ -99,22 +104,22 @@ fn direct(run: &Path, width: f64, d: f64, t: f64, flat: bool) -> HashMap<u32, Ve
     let p = Table::read(&run.join(schema::PROFILE_FILE), &schema::profile_schema()).unwrap();
     let mut mean_z: HashMap<u32, (f64, usize)> = HashMap::new();
     for (tap, z) in p
-        .u32(col::TAP)
+        .u32(run_col::TAP)
         .unwrap()
         .iter()
-        .zip(p.f64(dcol::SURFACE_Z).unwrap())
+        .zip(p.f64(stage_col::SURFACE_Z).unwrap())
     {
         let e = mean_z.entry(*tap).or_default();
         e.0 += z;
         e.1 += 1;
     }
     let (tap, grain, x, z) = (
-        c.u32(col::TAP).unwrap(),
-        c.u32(col::GRAIN).unwrap(),
-        c.f64(col::X).unwrap(),
-        c.f64(col::Z).unwrap(),
+        c.u32(run_col::TAP).unwrap(),
+        c.u32(run_col::GRAIN).unwrap(),
+        c.f64(run_col::X).unwrap(),
+        c.f64(run_col::Z).unwrap(),
     );
-    let depth = s.f64(dcol::DEPTH).unwrap();
+    let depth = s.f64(stage_col::DEPTH).unwrap();
     let mut m: HashMap<u32, Vec<u32>> = HashMap::new();
     for k in 0..c.len() {
         let dep = if flat {
@@ -154,8 +159,8 @@ fn report_on_the_sample() {
             &schema::observables_schema(),
         )
         .unwrap();
-        let (vt, phi) = (v.u32(col::TAP).unwrap(), v.f64(dcol::PHI_LOCAL).unwrap());
-        for (k, tap) in o.u32(col::TAP).unwrap().iter().enumerate() {
+        let (vt, phi) = (v.u32(run_col::TAP).unwrap(), v.f64(stage_col::PHI_LOCAL).unwrap());
+        for (k, tap) in o.u32(run_col::TAP).unwrap().iter().enumerate() {
             let mine: Vec<f64> = vt
                 .iter()
                 .zip(phi)
@@ -164,10 +169,10 @@ fn report_on_the_sample() {
                 .collect();
             let mean = mine.iter().sum::<f64>() / mine.len() as f64;
             assert!(
-                (o.f64(dcol::PHI_CONF).unwrap()[k] - mean).abs() < 1e-12,
+                (o.f64(stage_col::PHI_CONF).unwrap()[k] - mean).abs() < 1e-12,
                 "{name}: tap {tap}"
             );
-            assert_eq!(o.u32(dcol::N_A).unwrap()[k] as usize, mine.len());
+            assert_eq!(o.u32(stage_col::N_A).unwrap()[k] as usize, mine.len());
             assert_eq!(mine.len(), want[tap].len());
         }
     }

@@ -54,13 +54,18 @@ fn chain_on_the_sample_produces_every_figure() {
     // 4 systems × 4 Γ, 2 realizations each, 4 configurations per realization and Γ.
     assert_eq!(ens.len(), 16);
     assert!(
-        ens.u32(schema::ecol::REALIZATIONS)
+        ens.u32(schema::campaign_col::REALIZATIONS)
             .unwrap()
             .iter()
             .all(|&r| r == 2)
     );
-    assert!(ens.u32(schema::ecol::CONFIGS).unwrap().iter().all(|&c| c == 8));
-    let phi = ens.f64(schema::dcol::PHI_CONF).unwrap();
+    assert!(
+        ens.u32(schema::campaign_col::CONFIGS)
+            .unwrap()
+            .iter()
+            .all(|&c| c == 8)
+    );
+    let phi = ens.f64(schema::stage_col::PHI_CONF).unwrap();
     // Between the projected random and hexagonal limits (as the stage tests bound φ_conf).
     assert!(phi.iter().all(|&p| (0.75..0.91).contains(&p)), "{phi:?}");
 

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use tapas::io::parquet::read_metadata;
-use tapas::io::schema::{self, col};
+use tapas::io::schema::{self, run_col};
 use tapas::io::table::Table;
 
 const TAPAS: &str = env!("CARGO_BIN_EXE_tapas");
@@ -76,18 +76,21 @@ fn small_run_stores_static_balanced_configurations() {
     assert!(!run.join("parts").exists(), "parts left behind");
     let taps = concat(&run.join(schema::TAPS_FILE), schema::taps_schema());
     assert_eq!(taps.len(), 7);
-    assert_eq!(u32s(&taps, col::TAP), (0..7).collect::<Vec<u32>>());
-    assert_eq!(f64s(&taps, col::GAMMA), vec![0.0, 8.0, 8.0, 8.0, 4.0, 4.0, 4.0]);
-    let reached = taps.bools(col::REACHED_STATIC).unwrap();
+    assert_eq!(u32s(&taps, run_col::TAP), (0..7).collect::<Vec<u32>>());
+    assert_eq!(
+        f64s(&taps, run_col::GAMMA),
+        vec![0.0, 8.0, 8.0, 8.0, 4.0, 4.0, 4.0]
+    );
+    let reached = taps.bools(run_col::REACHED_STATIC).unwrap();
     assert_eq!(
         reached.iter().filter(|r| **r).count(),
         7,
         "every tap reached the static criterion"
     );
-    let spun = taps.bools(col::ROTATION_SETTLED).unwrap();
-    for (k, (t, r)) in f64s(&taps, col::KE_TRANS)
+    let spun = taps.bools(run_col::ROTATION_SETTLED).unwrap();
+    for (k, (t, r)) in f64s(&taps, run_col::KE_TRANS)
         .iter()
-        .zip(f64s(&taps, col::KE_ROT))
+        .zip(f64s(&taps, run_col::KE_ROT))
         .enumerate()
     {
         assert!(*t < 1e-6, "stored state {k} has translational KE {t}");
@@ -98,7 +101,7 @@ fn small_run_stores_static_balanced_configurations() {
         );
     }
     // The flight: Γ = 8 lifts the centre of mass well above its rest height.
-    let (zr, zm) = (f64s(&taps, col::ZCM_REST), f64s(&taps, col::ZCM_MAX));
+    let (zr, zm) = (f64s(&taps, run_col::ZCM_REST), f64s(&taps, run_col::ZCM_MAX));
     assert!(zm[1] > zr[1] + 1.0, "zcm_max {} vs rest {}", zm[1], zr[1]);
     assert_eq!(zm[0], zr[0]);
 
@@ -106,11 +109,11 @@ fn small_run_stores_static_balanced_configurations() {
     assert_eq!(configs.len(), 700);
     let contacts = concat(&run.join(schema::CONTACTS_FILE), schema::contacts_schema());
     // Force balance per grain: Σ contact forces + m g = 0 to the residual vibration of a state with KE < 1e-6.
-    let tap = u32s(&contacts, col::TAP);
-    let i = u32s(&contacts, col::I);
-    let j = contacts.i64(col::J).unwrap().to_vec();
-    let f = [col::FNX, col::FNY, col::FNZ].map(|c| f64s(&contacts, c));
-    let t = [col::FTX, col::FTY, col::FTZ].map(|c| f64s(&contacts, c));
+    let tap = u32s(&contacts, run_col::TAP);
+    let i = u32s(&contacts, run_col::I);
+    let j = contacts.i64(run_col::J).unwrap().to_vec();
+    let f = [run_col::FNX, run_col::FNY, run_col::FNZ].map(|c| f64s(&contacts, c));
+    let t = [run_col::FTX, run_col::FTY, run_col::FTZ].map(|c| f64s(&contacts, c));
     let mut net = vec![[0.0f64; 3]; 700];
     for k in 0..contacts.len() {
         let force = [f[0][k] + t[0][k], f[1][k] + t[1][k], f[2][k] + t[2][k]];
@@ -136,9 +139,9 @@ fn small_run_stores_static_balanced_configurations() {
     imbalance.sort_by(f64::total_cmp);
     let rms = (imbalance.iter().map(|x| x * x).sum::<f64>() / imbalance.len() as f64).sqrt();
     let median = imbalance[imbalance.len() / 2];
-    let ke_max = f64s(&taps, col::KE_TRANS)
+    let ke_max = f64s(&taps, run_col::KE_TRANS)
         .iter()
-        .zip(f64s(&taps, col::KE_ROT))
+        .zip(f64s(&taps, run_col::KE_ROT))
         .map(|(t, r)| t + r)
         .fold(0.0, f64::max);
     let bound = (2.0 * 1e5 * ke_max).sqrt();

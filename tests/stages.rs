@@ -6,7 +6,7 @@ use std::process::Command;
 use std::sync::OnceLock;
 
 use tapas::io::parquet::read_metadata;
-use tapas::io::schema::{self, dcol};
+use tapas::io::schema::{self, stage_col};
 use tapas::io::table::Table;
 
 const TAPAS: &str = env!("CARGO_BIN_EXE_tapas");
@@ -100,20 +100,23 @@ fn chain_gives_physical_observables_and_layers_live_side_by_side() {
     )
     .unwrap();
     assert_eq!(obs.len(), 4, "tap 0 and three taps");
-    let n_a = obs.u32(dcol::N_A).unwrap();
+    let n_a = obs.u32(stage_col::N_A).unwrap();
     assert!(n_a.iter().all(|&n| (10..=40).contains(&n)), "N_a {n_a:?}");
-    for phi in f64_col(&obs, dcol::PHI_CONF) {
+    for phi in f64_col(&obs, stage_col::PHI_CONF) {
         assert!(phi > 0.75 && phi < 0.92, "φ_conf {phi}");
     }
     // The literal Σ is negative under compression; a static grain's tensor is symmetric to its torque
     // residual, so the layer means of Σxz and Σzx agree closely.
-    let (sxz, szx) = (f64_col(&obs, dcol::SIGMA[0][2]), f64_col(&obs, dcol::SIGMA[2][0]));
-    for ((t, a), b) in f64_col(&obs, dcol::TR_SIGMA).iter().zip(&sxz).zip(&szx) {
+    let (sxz, szx) = (
+        f64_col(&obs, stage_col::SIGMA[0][2]),
+        f64_col(&obs, stage_col::SIGMA[2][0]),
+    );
+    for ((t, a), b) in f64_col(&obs, stage_col::TR_SIGMA).iter().zip(&sxz).zip(&szx) {
         assert!(*t < 0.0, "Tr Σ {t}");
         assert!((a - b).abs() < 0.02 * t.abs(), "Σxz {a} vs Σzx {b}");
     }
     // Coordination of a static frictional pack: between 3 and 6 contacts per grain (walls included).
-    for z in f64_col(&obs, dcol::COORDINATION) {
+    for z in f64_col(&obs, stage_col::COORDINATION) {
         assert!(z > 3.0 && z < 6.0, "coordination {z}");
     }
     // The stress file has every grain of every configuration.

@@ -15,7 +15,7 @@ use crate::analysis::voronoi::{CellArea, cell_areas, phi_local};
 use crate::error::{Error, Result};
 use crate::io::parquet::{read_metadata, write_table};
 pub use crate::io::run_dir::find_runs;
-use crate::io::schema::{self, ColumnData, batch_from, col, dcol};
+use crate::io::schema::{self, ColumnData, batch_from, run_col, stage_col};
 use crate::io::table::Table;
 
 /// Output columns of a stage, in schema order.
@@ -31,9 +31,14 @@ struct Config<'a> {
 }
 
 fn configurations(t: &Table) -> Result<Vec<Config<'_>>> {
-    let (grain, x, y, z) = (t.u32(col::GRAIN)?, t.f64(col::X)?, t.f64(col::Y)?, t.f64(col::Z)?);
+    let (grain, x, y, z) = (
+        t.u32(run_col::GRAIN)?,
+        t.f64(run_col::X)?,
+        t.f64(run_col::Y)?,
+        t.f64(run_col::Z)?,
+    );
     let mut out = Vec::new();
-    for (tap, r) in t.groups(col::TAP)? {
+    for (tap, r) in t.groups(run_col::TAP)? {
         for (k, &g) in grain[r.clone()].iter().enumerate() {
             if g as usize != k {
                 return Err(t.error(&format!(
@@ -99,7 +104,7 @@ pub fn layer_stage(
     width: f64,
     p: &LayerParams,
 ) -> Result<Columns> {
-    let depth = surface_t.f64(dcol::DEPTH)?;
+    let depth = surface_t.f64(stage_col::DEPTH)?;
     if surface_t.len() != configs.len() {
         return Err(surface_t.error(&format!(
             "{} rows, but {} has {}",
@@ -110,7 +115,7 @@ pub fn layer_stage(
     }
     let profiles: HashMap<u32, std::ops::Range<usize>> = match (p.flat, profile) {
         (false, _) => HashMap::new(),
-        (true, Some(t)) => t.groups(col::TAP)?.into_iter().collect(),
+        (true, Some(t)) => t.groups(run_col::TAP)?.into_iter().collect(),
         (true, None) => {
             return Err(surface_t.error("a flat layer needs the surface profile (profile.parquet)"));
         }
@@ -126,7 +131,7 @@ pub fn layer_stage(
                 let r = profiles
                     .get(&c.tap)
                     .ok_or_else(|| t.error(&format!("no profile for tap {}", c.tap)))?;
-                flat = flat_depths(&t.f64(dcol::SURFACE_Z)?[r.clone()], c.z);
+                flat = flat_depths(&t.f64(stage_col::SURFACE_Z)?[r.clone()], c.z);
                 &flat[..]
             }
             None => local,
@@ -146,9 +151,9 @@ pub fn layer_stage(
 
 /// Layer members per tap.
 fn members_by_tap(layer: &Table) -> Result<HashMap<u32, Vec<u32>>> {
-    let grains = layer.u32(col::GRAIN)?;
+    let grains = layer.u32(run_col::GRAIN)?;
     Ok(layer
-        .groups(col::TAP)?
+        .groups(run_col::TAP)?
         .into_iter()
         .map(|(t, r)| (t, grains[r].to_vec()))
         .collect())
@@ -199,12 +204,12 @@ pub fn voronoi_stage(configs: &Table, layer: &Table) -> Result<Columns> {
 
 /// Contacts of each tap as stress-function input (force on i = normal + tangential).
 fn contacts_by_tap(t: &Table) -> Result<HashMap<u32, Vec<Contact>>> {
-    let (i, j) = (t.u32(col::I)?, t.i64(col::J)?);
-    let p = [t.f64(col::PX)?, t.f64(col::PY)?, t.f64(col::PZ)?];
-    let fnv = [t.f64(col::FNX)?, t.f64(col::FNY)?, t.f64(col::FNZ)?];
-    let ftv = [t.f64(col::FTX)?, t.f64(col::FTY)?, t.f64(col::FTZ)?];
+    let (i, j) = (t.u32(run_col::I)?, t.i64(run_col::J)?);
+    let p = [t.f64(run_col::PX)?, t.f64(run_col::PY)?, t.f64(run_col::PZ)?];
+    let fnv = [t.f64(run_col::FNX)?, t.f64(run_col::FNY)?, t.f64(run_col::FNZ)?];
+    let ftv = [t.f64(run_col::FTX)?, t.f64(run_col::FTY)?, t.f64(run_col::FTZ)?];
     let mut out = HashMap::new();
-    for (tap, r) in t.groups(col::TAP)? {
+    for (tap, r) in t.groups(run_col::TAP)? {
         let v: Vec<Contact> = r
             .map(|k| Contact {
                 i: i[k],
@@ -277,23 +282,23 @@ pub struct ObservablesInput<'a> {
 /// Tr Σ and Σ components, z_cm, surface roughness and the layer's coordination number.
 pub fn observables_stage(inp: &ObservablesInput) -> Result<Columns> {
     let members = members_by_tap(inp.layer)?;
-    let vor_phi = inp.voronoi.f64(dcol::PHI_LOCAL)?;
-    let vor_area = inp.voronoi.f64(dcol::AREA)?;
+    let vor_phi = inp.voronoi.f64(stage_col::PHI_LOCAL)?;
+    let vor_area = inp.voronoi.f64(stage_col::AREA)?;
     let vor_groups: HashMap<u32, std::ops::Range<usize>> =
-        inp.voronoi.groups(col::TAP)?.into_iter().collect();
-    let prof_z = inp.profile.f64(dcol::SURFACE_Z)?;
+        inp.voronoi.groups(run_col::TAP)?.into_iter().collect();
+    let prof_z = inp.profile.f64(stage_col::SURFACE_Z)?;
     let prof_groups: HashMap<u32, std::ops::Range<usize>> =
-        inp.profile.groups(col::TAP)?.into_iter().collect();
-    let sig: Vec<&[f64]> = dcol::SIGMA
+        inp.profile.groups(run_col::TAP)?.into_iter().collect();
+    let sig: Vec<&[f64]> = stage_col::SIGMA
         .iter()
         .flatten()
         .map(|n| inp.stress.f64(n))
         .collect::<Result<_>>()?;
     let stress_groups: HashMap<u32, std::ops::Range<usize>> =
-        inp.stress.groups(col::TAP)?.into_iter().collect();
-    let (ci, cj) = (inp.contacts.u32(col::I)?, inp.contacts.i64(col::J)?);
+        inp.stress.groups(run_col::TAP)?.into_iter().collect();
+    let (ci, cj) = (inp.contacts.u32(run_col::I)?, inp.contacts.i64(run_col::J)?);
     let contact_groups: HashMap<u32, std::ops::Range<usize>> =
-        inp.contacts.groups(col::TAP)?.into_iter().collect();
+        inp.contacts.groups(run_col::TAP)?.into_iter().collect();
     let mut out: Vec<Vec<f64>> = vec![Vec::new(); 11];
     let (mut taps, mut n_a) = (Vec::new(), Vec::new());
     let confs = configurations(inp.configs)?;

@@ -15,7 +15,7 @@ use crate::analysis::stages::{Columns, find_runs};
 use crate::ensemble::rows::{EnsembleRow, Stat};
 use crate::error::{Error, Result};
 use crate::io::run_dir::read_run_info;
-use crate::io::schema::{self, ColumnData, col, dcol, ecol, hive};
+use crate::io::schema::{self, ColumnData, campaign_col, hive, run_col, stage_col};
 use crate::io::table::Table;
 
 /// Parameters of the ensemble stage.
@@ -136,25 +136,28 @@ fn scan(tree: &Path, file: &str) -> Result<LazyFrame> {
 /// window) and the √N_a-scaled fluctuations.
 fn realization_aggs() -> Vec<Expr> {
     let mut aggs = vec![
-        col(col::GAMMA).first(),
-        col(col::GAMMA).n_unique().alias("gamma_values"),
-        col(col::AMPLITUDE).first(),
-        col(col::OMEGA).first(),
-        len().cast(DataType::UInt32).alias(ecol::CONFIGS),
-        col(col::REACHED_STATIC)
+        col(run_col::GAMMA).first(),
+        col(run_col::GAMMA).n_unique().alias("gamma_values"),
+        col(run_col::AMPLITUDE).first(),
+        col(run_col::OMEGA).first(),
+        len().cast(DataType::UInt32).alias(campaign_col::CONFIGS),
+        col(run_col::REACHED_STATIC)
             .not()
             .cast(DataType::UInt32)
             .sum()
-            .alias(ecol::FLAGGED),
-        col(dcol::N_A).cast(DataType::Float64).mean().alias(ecol::N_A),
+            .alias(campaign_col::FLAGGED),
+        col(stage_col::N_A)
+            .cast(DataType::Float64)
+            .mean()
+            .alias(campaign_col::N_A),
     ];
-    for q in ecol::QUANTITIES {
-        aggs.push(col(q).mean().alias(ecol::mean(q)));
-        aggs.push(col(q).std(1).alias(ecol::fluct(q)));
+    for q in campaign_col::QUANTITIES {
+        aggs.push(col(q).mean().alias(campaign_col::mean(q)));
+        aggs.push(col(q).std(1).alias(campaign_col::fluct(q)));
     }
-    for q in ecol::SCALED {
-        let sqrt_na = col(dcol::N_A).cast(DataType::Float64).mean().sqrt();
-        aggs.push((col(q).std(1) * sqrt_na).alias(ecol::scaled(q)));
+    for q in campaign_col::SCALED {
+        let sqrt_na = col(stage_col::N_A).cast(DataType::Float64).mean().sqrt();
+        aggs.push((col(q).std(1) * sqrt_na).alias(campaign_col::scaled(q)));
     }
     aggs
 }
@@ -189,9 +192,9 @@ pub fn ensemble(tree: &Path, p: &EnsembleParams) -> Result<EnsembleOutput> {
             }
             let obs = Table::read(&f, &schema::observables_schema())?;
             let taps = Table::read(&r.dir.join(schema::TAPS_FILE), &schema::taps_schema())?;
-            let known = taps.u32(col::TAP)?;
+            let known = taps.u32(run_col::TAP)?;
             if let Some((row, t)) = obs
-                .u32(col::TAP)?
+                .u32(run_col::TAP)?
                 .iter()
                 .enumerate()
                 .find(|(_, t)| !known.contains(t))
@@ -203,33 +206,37 @@ pub fn ensemble(tree: &Path, p: &EnsembleParams) -> Result<EnsembleOutput> {
         .collect::<Result<Vec<()>>>()?;
     let mut warnings = missing_realizations(&runs);
     let keys = [hive::WIDTH, hive::HEIGHT, hive::REALIZATION];
-    let keys_tap: Vec<Expr> = keys.iter().chain([&col::TAP]).map(|k| col(*k)).collect();
+    let keys_tap: Vec<Expr> = keys.iter().chain([&run_col::TAP]).map(|k| col(*k)).collect();
 
     let taps = scan(tree, schema::TAPS_FILE)?;
     let before = taps.clone().select([
         col(hive::WIDTH),
         col(hive::HEIGHT),
         col(hive::REALIZATION),
-        (col(col::TAP) + lit(1u32)).alias(col::TAP),
-        col(col::ZCM_REST).alias("zcm_before"),
+        (col(run_col::TAP) + lit(1u32)).alias(run_col::TAP),
+        col(run_col::ZCM_REST).alias("zcm_before"),
     ]);
     // The prepared pack (tap 0, no cycle) is not a tap of the ramp.
-    let group: Vec<Expr> = keys.iter().chain([&col::GAMMA_INDEX]).map(|k| col(*k)).collect();
-    let last_in_gamma = col(col::TAP_IN_GAMMA)
+    let group: Vec<Expr> = keys
+        .iter()
+        .chain([&run_col::GAMMA_INDEX])
+        .map(|k| col(*k))
+        .collect();
+    let last_in_gamma = col(run_col::TAP_IN_GAMMA)
         .max()
         .over(&group)
         .map_err(polars_err(tree))?;
     let taps = taps
-        .filter(col(col::CYCLE_STEPS).gt(lit(0u64)))
+        .filter(col(run_col::CYCLE_STEPS).gt(lit(0u64)))
         .join(
             before,
             keys_tap.clone(),
             keys_tap.clone(),
             JoinArgs::new(JoinType::Inner),
         )
-        .with_column((col(col::ZCM_MAX) / col("zcm_before")).alias(ecol::EPS_MEASURED))
+        .with_column((col(run_col::ZCM_MAX) / col("zcm_before")).alias(campaign_col::EPS_MEASURED))
         .filter(
-            (col(col::TAP_IN_GAMMA).cast(DataType::Int64) + lit(i64::from(p.k_avg)))
+            (col(run_col::TAP_IN_GAMMA).cast(DataType::Int64) + lit(i64::from(p.k_avg)))
                 .gt(last_in_gamma.cast(DataType::Int64)),
         );
     let obs = scan(tree, &obs_file)?;
@@ -238,7 +245,7 @@ pub fn ensemble(tree: &Path, p: &EnsembleParams) -> Result<EnsembleOutput> {
         .group_by(&group)
         .agg(realization_aggs())
         .sort(
-            [hive::WIDTH, hive::HEIGHT, hive::REALIZATION, col::GAMMA_INDEX],
+            [hive::WIDTH, hive::HEIGHT, hive::REALIZATION, run_col::GAMMA_INDEX],
             Default::default(),
         )
         .collect()
@@ -247,36 +254,39 @@ pub fn ensemble(tree: &Path, p: &EnsembleParams) -> Result<EnsembleOutput> {
     check_realizations(&real, p, tree, &mut warnings)?;
 
     let mut aggs = vec![
-        col(col::GAMMA).first(),
-        col(col::GAMMA).n_unique().alias("gamma_values"),
-        col(col::AMPLITUDE).first(),
-        col(col::OMEGA).first(),
-        col(ecol::EPS_EQ2).first(),
-        col(ecol::N_GRAINS).first(),
-        len().cast(DataType::UInt32).alias(ecol::REALIZATIONS),
-        col(ecol::CONFIGS).sum(),
-        col(ecol::FLAGGED).sum(),
-        col(ecol::N_A).mean(),
-        col(ecol::N_A)
+        col(run_col::GAMMA).first(),
+        col(run_col::GAMMA).n_unique().alias("gamma_values"),
+        col(run_col::AMPLITUDE).first(),
+        col(run_col::OMEGA).first(),
+        col(campaign_col::EPS_EQ2).first(),
+        col(campaign_col::N_GRAINS).first(),
+        len().cast(DataType::UInt32).alias(campaign_col::REALIZATIONS),
+        col(campaign_col::CONFIGS).sum(),
+        col(campaign_col::FLAGGED).sum(),
+        col(campaign_col::N_A).mean(),
+        col(campaign_col::N_A)
             .std(1)
             .fill_null(lit(0.0))
-            .alias(ecol::err(ecol::N_A)),
+            .alias(campaign_col::err(campaign_col::N_A)),
     ];
     for c in schema::realization_stat_columns() {
         aggs.push(col(&c).mean());
-        aggs.push(col(&c).std(1).fill_null(lit(0.0)).alias(ecol::err(&c)));
+        aggs.push(col(&c).std(1).fill_null(lit(0.0)).alias(campaign_col::err(&c)));
     }
     let ens = real
         .clone()
         .lazy()
-        .group_by([col(hive::WIDTH), col(hive::HEIGHT), col(col::GAMMA_INDEX)])
+        .group_by([col(hive::WIDTH), col(hive::HEIGHT), col(run_col::GAMMA_INDEX)])
         .agg(aggs)
-        .sort([hive::WIDTH, hive::HEIGHT, col::GAMMA_INDEX], Default::default())
+        .sort(
+            [hive::WIDTH, hive::HEIGHT, run_col::GAMMA_INDEX],
+            Default::default(),
+        )
         .collect()
         .map_err(polars_err(tree))?;
     check_gamma_values(&ens, tree)?;
     let one = ens
-        .column(ecol::REALIZATIONS)
+        .column(campaign_col::REALIZATIONS)
         .and_then(|c| c.u32().map(|a| a.into_no_null_iter().any(|n| n < 2)))
         .map_err(polars_err(tree))?;
     if one {
@@ -303,11 +313,11 @@ fn with_runs(real: DataFrame, runs: &[RunKey], tree: &Path) -> Result<DataFrame>
         Column::new(hive::WIDTH.into(), w),
         Column::new(hive::HEIGHT.into(), h),
         Column::new(hive::REALIZATION.into(), rz),
-        Column::new(ecol::N_GRAINS.into(), n),
+        Column::new(campaign_col::N_GRAINS.into(), n),
     ])
     .map_err(polars_err(tree))?;
     let keys = [col(hive::WIDTH), col(hive::HEIGHT), col(hive::REALIZATION)];
-    let aw = col(col::AMPLITUDE) * col(col::OMEGA);
+    let aw = col(run_col::AMPLITUDE) * col(run_col::OMEGA);
     real.lazy()
         .join(
             run_frame.lazy(),
@@ -316,11 +326,11 @@ fn with_runs(real: DataFrame, runs: &[RunKey], tree: &Path) -> Result<DataFrame>
             JoinArgs::new(JoinType::Inner),
         )
         .with_columns([
-            (lit(1.0) + aw.clone() * aw / (lit(2.0) * col(hive::HEIGHT))).alias(ecol::EPS_EQ2),
+            (lit(1.0) + aw.clone() * aw / (lit(2.0) * col(hive::HEIGHT))).alias(campaign_col::EPS_EQ2),
             col(hive::REALIZATION).cast(DataType::UInt32),
         ])
         .sort(
-            [hive::WIDTH, hive::HEIGHT, hive::REALIZATION, col::GAMMA_INDEX],
+            [hive::WIDTH, hive::HEIGHT, hive::REALIZATION, run_col::GAMMA_INDEX],
             Default::default(),
         )
         .collect()
@@ -372,9 +382,9 @@ fn check_realizations(
     let w = f64_values(real, hive::WIDTH, tree)?;
     let h = f64_values(real, hive::HEIGHT, tree)?;
     let r = f64_values(real, hive::REALIZATION, tree)?;
-    let g = f64_values(real, col::GAMMA, tree)?;
-    let n = f64_values(real, ecol::CONFIGS, tree)?;
-    let f = f64_values(real, ecol::FLAGGED, tree)?;
+    let g = f64_values(real, run_col::GAMMA, tree)?;
+    let n = f64_values(real, campaign_col::CONFIGS, tree)?;
+    let f = f64_values(real, campaign_col::FLAGGED, tree)?;
     let gv = f64_values(real, "gamma_values", tree)?;
     for k in 0..real.height() {
         let name = format!(
@@ -413,7 +423,7 @@ fn check_realizations(
                 "{name}: {} of {} taps in the window did not reach the static criterion (kept, counted in `{}`)",
                 f[k],
                 n[k],
-                ecol::FLAGGED
+                campaign_col::FLAGGED
             ));
         }
         let stats: Vec<Vec<f64>> = schema::realization_stat_columns()
@@ -437,7 +447,7 @@ fn check_gamma_values(ens: &DataFrame, tree: &Path) -> Result<()> {
     let gv = f64_values(ens, "gamma_values", tree)?;
     let w = f64_values(ens, hive::WIDTH, tree)?;
     let h = f64_values(ens, hive::HEIGHT, tree)?;
-    let gi = f64_values(ens, col::GAMMA_INDEX, tree)?;
+    let gi = f64_values(ens, run_col::GAMMA_INDEX, tree)?;
     if let Some(k) = gv.iter().position(|&v| v != 1.0) {
         return Err(Error::Format {
             path: tree.to_path_buf(),
@@ -496,7 +506,7 @@ fn column_f64(columns: &Columns, schema: &arrow::datatypes::SchemaRef, name: &st
 pub fn ensemble_rows(columns: &Columns, schema: &arrow::datatypes::SchemaRef) -> Vec<EnsembleRow> {
     let get = |name: &str| column_f64(columns, schema, name);
     let stat = |name: &str| {
-        let (m, e) = (get(name), get(&ecol::err(name)));
+        let (m, e) = (get(name), get(&campaign_col::err(name)));
         m.into_iter()
             .zip(e)
             .map(|(mean, err)| Stat { mean, err })
@@ -505,24 +515,28 @@ pub fn ensemble_rows(columns: &Columns, schema: &arrow::datatypes::SchemaRef) ->
     let (w, h, n, gi) = (
         get(hive::WIDTH),
         get(hive::HEIGHT),
-        get(ecol::N_GRAINS),
-        get(col::GAMMA_INDEX),
+        get(campaign_col::N_GRAINS),
+        get(run_col::GAMMA_INDEX),
     );
     let (g, a, o, e2) = (
-        get(col::GAMMA),
-        get(col::AMPLITUDE),
-        get(col::OMEGA),
-        get(ecol::EPS_EQ2),
+        get(run_col::GAMMA),
+        get(run_col::AMPLITUDE),
+        get(run_col::OMEGA),
+        get(campaign_col::EPS_EQ2),
     );
-    let (re, cf, na) = (get(ecol::REALIZATIONS), get(ecol::CONFIGS), get(ecol::N_A));
-    let phi = stat(&ecol::mean(dcol::PHI_CONF));
-    let dphi = stat(&ecol::fluct(dcol::PHI_CONF));
-    let dphi_s = stat(&ecol::scaled(dcol::PHI_CONF));
-    let tr = stat(&ecol::mean(dcol::TR_SIGMA));
-    let dtr = stat(&ecol::fluct(dcol::TR_SIGMA));
-    let dtr_s = stat(&ecol::scaled(dcol::TR_SIGMA));
-    let eps = stat(&ecol::mean(ecol::EPS_MEASURED));
-    let zcm = stat(&ecol::mean(dcol::Z_CM));
+    let (re, cf, na) = (
+        get(campaign_col::REALIZATIONS),
+        get(campaign_col::CONFIGS),
+        get(campaign_col::N_A),
+    );
+    let phi = stat(&campaign_col::mean(stage_col::PHI_CONF));
+    let dphi = stat(&campaign_col::fluct(stage_col::PHI_CONF));
+    let dphi_s = stat(&campaign_col::scaled(stage_col::PHI_CONF));
+    let tr = stat(&campaign_col::mean(stage_col::TR_SIGMA));
+    let dtr = stat(&campaign_col::fluct(stage_col::TR_SIGMA));
+    let dtr_s = stat(&campaign_col::scaled(stage_col::TR_SIGMA));
+    let eps = stat(&campaign_col::mean(campaign_col::EPS_MEASURED));
+    let zcm = stat(&campaign_col::mean(stage_col::Z_CM));
     (0..w.len())
         .map(|k| EnsembleRow {
             width: w[k],

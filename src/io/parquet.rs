@@ -406,8 +406,8 @@ mod tests {
         let back = round_trip(&dir.0.join(TAPS_FILE), &batch);
         assert_eq!(back, vec![batch]);
         assert_eq!(back[0].num_rows(), 5);
-        assert_eq!(f64_col(&back[0], col::GAMMA)[3], 1.0 + 0.1 * 3.0);
-        assert_eq!(f64_col(&back[0], col::ZCM_MAX)[4], 1e300);
+        assert_eq!(f64_col(&back[0], run_col::GAMMA)[3], 1.0 + 0.1 * 3.0);
+        assert_eq!(f64_col(&back[0], run_col::ZCM_MAX)[4], 1e300);
     }
 
     #[test]
@@ -416,7 +416,7 @@ mod tests {
         let batch = configs_batch(9, &xyz(1000, 0.0));
         let back = round_trip(&dir.0.join(CONFIGS_FILE), &batch);
         assert_eq!(back, vec![batch]);
-        assert_eq!(f64_col(&back[0], col::Y)[997], 1.0 / 1000.0);
+        assert_eq!(f64_col(&back[0], run_col::Y)[997], 1.0 / 1000.0);
     }
 
     #[test]
@@ -438,10 +438,10 @@ mod tests {
         let batch = contacts_batch(3, &rows);
         let back = round_trip(&dir.0.join(CONTACTS_FILE), &batch);
         assert_eq!(back, vec![batch]);
-        let j = back[0].column_by_name(col::J).unwrap();
+        let j = back[0].column_by_name(run_col::J).unwrap();
         let j = j.as_any().downcast_ref::<Int64Array>().unwrap();
         assert_eq!(j.values().to_vec(), walls.to_vec());
-        assert_eq!(f64_col(&back[0], col::FNZ)[4], 6.0);
+        assert_eq!(f64_col(&back[0], run_col::FNZ)[4], 6.0);
     }
 
     #[test]
@@ -502,7 +502,7 @@ mod tests {
         let good = dir.0.join("part-0.parquet");
         write_table(&good, configs_schema(), &[], &[configs_batch(0, &xyz(4, 0.0))]).unwrap();
         let mut fields = configs_schema().fields().to_vec();
-        fields[4] = Arc::new(Field::new(col::Z, DataType::Float32, false));
+        fields[4] = Arc::new(Field::new(run_col::Z, DataType::Float32, false));
         let bad_schema = Arc::new(Schema::new(fields));
         let bad = dir.0.join("part-1.parquet");
         write_table(&bad, bad_schema, &[], &[]).unwrap();

@@ -9,7 +9,7 @@ use crate::ensemble::rows::EnsembleRow;
 use crate::ensemble::statistics::ensemble_rows;
 use crate::error::{Error, Result};
 use crate::io::parquet::read_metadata;
-use crate::io::schema::{self, ColumnData, col, dcol};
+use crate::io::schema::{self, ColumnData, run_col, stage_col};
 use crate::io::table::Table;
 use crate::plot::data::ConfigPicture;
 
@@ -53,16 +53,16 @@ pub fn config_picture(dir: &Path, layer: &str, tap: Option<u32>) -> Result<Confi
         .ok_or_else(|| {
             members.error("metadata `tapas.stage_params` missing or not `depth=… thickness=… wall_margin=…`")
         })?;
-    let groups = configs.groups(col::TAP)?;
+    let groups = configs.groups(run_col::TAP)?;
     let (tap, rows) = match tap {
         None => groups.last().cloned(),
         Some(t) => groups.iter().find(|(k, _)| *k == t).cloned(),
     }
     .ok_or_else(|| configs.error(&format!("no configuration for tap {tap:?}")))?;
-    let (x, z) = (configs.f64(col::X)?, configs.f64(col::Z)?);
+    let (x, z) = (configs.f64(run_col::X)?, configs.f64(run_col::Z)?);
     let mut in_layer = vec![false; rows.len()];
-    let grains = members.u32(col::GRAIN)?;
-    for (t, r) in members.groups(col::TAP)? {
+    let grains = members.u32(run_col::GRAIN)?;
+    for (t, r) in members.groups(run_col::TAP)? {
         if t == tap {
             for &g in &grains[r] {
                 let slot = in_layer
@@ -72,16 +72,16 @@ pub fn config_picture(dir: &Path, layer: &str, tap: Option<u32>) -> Result<Confi
             }
         }
     }
-    let (px, pz) = (profile.f64(dcol::XS)?, profile.f64(dcol::SURFACE_Z)?);
+    let (px, pz) = (profile.f64(stage_col::XS)?, profile.f64(stage_col::SURFACE_Z)?);
     let pr = profile
-        .groups(col::TAP)?
+        .groups(run_col::TAP)?
         .into_iter()
         .find(|(t, _)| *t == tap)
         .map(|(_, r)| r)
         .ok_or_else(|| profile.error(&format!("no profile for tap {tap}")))?;
     let cfg = crate::io::run_dir::read_run_info(dir)?;
-    let trow = taps.u32(col::TAP)?.iter().position(|&t| t == tap);
-    let gamma = trow.map(|k| taps.f64(col::GAMMA).map(|g| g[k])).transpose()?;
+    let trow = taps.u32(run_col::TAP)?.iter().position(|&t| t == tap);
+    let gamma = trow.map(|k| taps.f64(run_col::GAMMA).map(|g| g[k])).transpose()?;
     let system = dir
         .components()
         .rev()

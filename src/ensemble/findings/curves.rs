@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use crate::error::Result;
-use crate::io::schema::{self, col, dcol, ecol, hive};
+use crate::io::schema::{self, campaign_col, hive, run_col, stage_col};
 use crate::io::table::Table;
 
 use super::stats::mean_se;
@@ -59,18 +59,18 @@ impl Q {
     /// The realization-table column.
     pub fn column(self) -> String {
         match self {
-            Q::Phi => ecol::mean(dcol::PHI_CONF),
-            Q::DPhi => ecol::fluct(dcol::PHI_CONF),
-            Q::DPhiScaled => ecol::scaled(dcol::PHI_CONF),
-            Q::Tr => ecol::mean(dcol::TR_SIGMA),
-            Q::DTr => ecol::fluct(dcol::TR_SIGMA),
-            Q::DTrScaled => ecol::scaled(dcol::TR_SIGMA),
-            Q::Sxx => ecol::mean(dcol::SIGMA[0][0]),
-            Q::Syy => ecol::mean(dcol::SIGMA[1][1]),
-            Q::Szz => ecol::mean(dcol::SIGMA[2][2]),
-            Q::Zcm => ecol::mean(dcol::Z_CM),
-            Q::EpsMeasured => ecol::mean(ecol::EPS_MEASURED),
-            Q::NA => ecol::N_A.to_string(),
+            Q::Phi => campaign_col::mean(stage_col::PHI_CONF),
+            Q::DPhi => campaign_col::fluct(stage_col::PHI_CONF),
+            Q::DPhiScaled => campaign_col::scaled(stage_col::PHI_CONF),
+            Q::Tr => campaign_col::mean(stage_col::TR_SIGMA),
+            Q::DTr => campaign_col::fluct(stage_col::TR_SIGMA),
+            Q::DTrScaled => campaign_col::scaled(stage_col::TR_SIGMA),
+            Q::Sxx => campaign_col::mean(stage_col::SIGMA[0][0]),
+            Q::Syy => campaign_col::mean(stage_col::SIGMA[1][1]),
+            Q::Szz => campaign_col::mean(stage_col::SIGMA[2][2]),
+            Q::Zcm => campaign_col::mean(stage_col::Z_CM),
+            Q::EpsMeasured => campaign_col::mean(campaign_col::EPS_MEASURED),
+            Q::NA => campaign_col::N_A.to_string(),
         }
     }
     /// How a report writes it.
@@ -204,10 +204,14 @@ pub fn read_systems(tree: &Path, layer: &str) -> Result<(Vec<System>, Vec<String
     let (w, h) = (t.f64(hive::WIDTH)?, t.f64(hive::HEIGHT)?);
     let (real, n, gi) = (
         t.u32(hive::REALIZATION)?,
-        t.u32(ecol::N_GRAINS)?,
-        t.u32(col::GAMMA_INDEX)?,
+        t.u32(campaign_col::N_GRAINS)?,
+        t.u32(run_col::GAMMA_INDEX)?,
     );
-    let (g, a, o) = (t.f64(col::GAMMA)?, t.f64(col::AMPLITUDE)?, t.f64(col::OMEGA)?);
+    let (g, a, o) = (
+        t.f64(run_col::GAMMA)?,
+        t.f64(run_col::AMPLITUDE)?,
+        t.f64(run_col::OMEGA)?,
+    );
     let cols: Vec<&[f64]> = ALL.iter().map(|q| t.f64(&q.column())).collect::<Result<_>>()?;
     type Key = (u64, u64);
     let mut rows: BTreeMap<Key, BTreeMap<u32, BTreeMap<u32, usize>>> = BTreeMap::new();

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::io::schema::{self, col, dcol, hive};
+use crate::io::schema::{self, hive, run_col, stage_col};
 use crate::io::table::Table;
 
 use super::stats::{mean_se, realizations_needed};
@@ -47,11 +47,11 @@ fn run_profile(dir: &Path, width: f64, k_avg: u32, wall_margin: f64) -> Result<V
     let surface = read(schema::SURFACE_FILE, schema::surface_schema())?;
     let stress = read(schema::STRESS_FILE, schema::stress_schema())?;
     let (tap, gi, tig) = (
-        taps.u32(col::TAP)?,
-        taps.u32(col::GAMMA_INDEX)?,
-        taps.u32(col::TAP_IN_GAMMA)?,
+        taps.u32(run_col::TAP)?,
+        taps.u32(run_col::GAMMA_INDEX)?,
+        taps.u32(run_col::TAP_IN_GAMMA)?,
     );
-    let cycle = taps.u64(col::CYCLE_STEPS)?;
+    let cycle = taps.u64(run_col::CYCLE_STEPS)?;
     let last = |g: u32| {
         (0..tap.len())
             .filter(|&k| gi[k] == g)
@@ -73,9 +73,12 @@ fn run_profile(dir: &Path, width: f64, k_avg: u32, wall_margin: f64) -> Result<V
             )));
         }
     }
-    let (x, depth) = (configs.f64(col::X)?, surface.f64(dcol::DEPTH)?);
-    let (sxx, szz) = (stress.f64(dcol::SIGMA[0][0])?, stress.f64(dcol::SIGMA[2][2])?);
-    let (ctap, stap) = (configs.u32(col::TAP)?, stress.u32(col::TAP)?);
+    let (x, depth) = (configs.f64(run_col::X)?, surface.f64(stage_col::DEPTH)?);
+    let (sxx, szz) = (
+        stress.f64(stage_col::SIGMA[0][0])?,
+        stress.f64(stage_col::SIGMA[2][2])?,
+    );
+    let (ctap, stap) = (configs.u32(run_col::TAP)?, stress.u32(run_col::TAP)?);
     let mut bins: Vec<(f64, f64, u64)> = Vec::new();
     for k in 0..configs.len() {
         if stap[k] != ctap[k] {
@@ -151,7 +154,7 @@ pub fn read_roughness(runs: &[std::path::PathBuf], layer: &str) -> Result<Vec<(f
             continue;
         }
         let t = Table::read(&f, &schema::observables_schema())?;
-        let r = t.f64(dcol::ROUGHNESS)?;
+        let r = t.f64(stage_col::ROUGHNESS)?;
         let s: f64 = r.iter().sum();
         match acc.iter_mut().find(|a| a.0 == w && a.1 == h) {
             Some(a) => {
