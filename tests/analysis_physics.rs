@@ -1,5 +1,6 @@
 //! The analysis functions on a configuration the engine settled: the Σ identity, Σ's antisymmetric part
-//! against the engine's torques, and φ_conf of the paper's layer within the physical limits.
+//! against the engine's torques, φ_local of a hexagonal lattice against its closed form, and N_a and φ_conf of
+//! the paper's layer on a seeded column against their measured values.
 
 mod common;
 
@@ -95,10 +96,51 @@ fn packing_fraction_of_the_papers_layer_is_physical() {
         .collect();
     let n_a = phis.len();
     let phi_conf = phis.iter().sum::<f64>() / n_a as f64;
-    eprintln!("layer D = 10, T = 3: N_a = {n_a}, φ_conf = {phi_conf:.4}");
-    // About 3 rows of ~23 grains between the wall margins.
-    assert!((40..=110).contains(&n_a), "N_a = {n_a}");
-    // Bounds: above random loose packing of frictional disks (~0.78 projected) and at most the hexagonal
-    // limit π/(2√3) = 0.9069 plus the small gain a 1.1 d thick cell allows by staggering grains in y.
-    assert!(phi_conf > 0.78 && phi_conf < 0.91, "φ_conf = {phi_conf}");
+    eprintln!("layer D = 10, T = 3: N_a = {n_a}, φ_conf = {phi_conf:.6}");
+    // The settle is seeded and bit-reproducible: its measured values (about 3 rows of ~25 grains between
+    // the wall margins; φ_conf between random loose packing, ~0.78 projected, and the hexagonal 0.9069),
+    // to 0.1 % for φ_conf.
+    assert_eq!(n_a, 74, "N_a");
+    assert!(
+        (phi_conf - MEASURED_PHI_CONF).abs() < 1e-3 * MEASURED_PHI_CONF,
+        "φ_conf = {phi_conf}"
+    );
+}
+
+/// φ_conf of the layer D = 10, T = 3 of [`column`].
+const MEASURED_PHI_CONF: f64 = 0.81842;
+
+#[test]
+fn packing_fraction_of_a_hexagonal_lattice_is_pi_over_2_sqrt3() {
+    // Touching disks on a triangular lattice: every cell a regular hexagon of area √3/2, so
+    // φ_local = (π/4) / (√3/2) = π/(2√3) = 0.9069 (the densest packing of disks).
+    let (columns, rows) = (16u32, 16u32);
+    let h = 0.75f64.sqrt();
+    let mut points = Vec::new();
+    let mut inner = Vec::new();
+    for j in 0..rows {
+        for i in 0..columns {
+            points.push([f64::from(i) + 0.5 * f64::from(j % 2), f64::from(j) * h]);
+            inner.push(i >= 2 && i + 2 < columns && j >= 2 && j + 2 < rows);
+        }
+    }
+    let ids: Vec<u32> = (0..points.len() as u32).collect();
+    let areas = cell_areas(&ids, &points).unwrap();
+    let exact = std::f64::consts::PI / (2.0 * 3f64.sqrt());
+    assert!((exact - 0.9069).abs() < 1e-4);
+    let mut checked = 0;
+    for ((a, &inside), p) in areas.iter().zip(&inner).zip(&points) {
+        if inside {
+            let CellArea::Bounded(a) = *a else {
+                panic!("inner cell at {p:?} unbounded")
+            };
+            assert!(
+                (phi_local(a) - exact).abs() < 1e-9,
+                "φ_local {} at {p:?}",
+                phi_local(a)
+            );
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 12 * 12);
 }

@@ -58,9 +58,47 @@ fn drop_on_base(p: Params, z0: f64) -> (f64, f64) {
     (-v_out.unwrap() / v_in.unwrap(), steps as f64 * p.dt)
 }
 
+/// The closed-form restitution of the linear spring–dashpot (DESIGN §1), from the contact parameters of
+/// `Params::default()` (k_n = 1e5, γ_n = 150 per unit effective mass): e_n = exp(−(γ_n/2) t_c) with
+/// t_c = π / sqrt(k_n/m_eff − γ_n²/4).
+fn closed_form(m_eff: f64) -> (f64, f64) {
+    let (kn, gamma_n) = (1e5, 150.0);
+    let tc = std::f64::consts::PI / (kn / m_eff - 0.25 * gamma_n * gamma_n).sqrt();
+    ((-0.5 * gamma_n * tc).exp(), tc)
+}
+
+/// The integrator's own answer, independent of the engine: the normal overlap δ of one contact stepped by
+/// velocity Verlet with the dashpot on the half-step velocity (DESIGN §1, LAMMPS `fix nve/sphere`),
+/// δ'' = g − (k_n/m_eff) δ − γ_n δ' while δ > 0 and g (pushing into the contact) otherwise. Starts at
+/// overlap `delta` (negative: a gap) and approach speed `u`; returns (restitution −v_out/v_in measured as
+/// `head_on` and `drop_on_base` do, steps in contact).
+fn verlet_contact(m_eff: f64, dt: f64, g: f64, mut delta: f64, u: f64) -> (f64, u64) {
+    let (kn, gamma_n) = (1e5, 150.0);
+    // d = dδ/dt, positive while approaching; a = d'' including gravity pushing into the contact.
+    let (mut d, mut a) = (u, g);
+    let (mut v_in, mut steps) = (None, 0u64);
+    loop {
+        let d_before = d;
+        let half = d + 0.5 * dt * a;
+        delta += dt * half;
+        a = if delta > 0.0 {
+            g - kn / m_eff * delta - gamma_n * half
+        } else {
+            g
+        };
+        d = half + 0.5 * dt * a;
+        if delta > 0.0 {
+            steps += 1;
+            v_in.get_or_insert(d_before);
+        } else if let Some(v_in) = v_in {
+            return (-d / v_in, steps);
+        }
+    }
+}
+
 // The closed forms are continuous-time results; velocity Verlet with a dashpot that switches on at first
-// touch has an O(dt) error in e_n. At dt = 1e-5 it is < 5e-4 (measured), so the analytic check runs there;
-// the paper's dt = 1e-4 is checked against its measured discretization error separately.
+// touch has an O(dt) error in e_n. At dt = 1e-5 it is +1.6e-4 (measured, as the recurrence above gives), so the
+// closed-form check runs there; at the paper's dt = 1e-4 the engine is checked against the recurrence.
 
 #[test]
 fn head_on_grain_grain_restitution_and_duration() {
@@ -70,45 +108,98 @@ fn head_on_grain_grain_restitution_and_duration() {
         ..params(Model::Quasi2d, 27.3)
     };
     let (e_n, tc, _, _) = head_on(p.clone(), 1.0);
-    // Analytic (DESIGN §1): e_n = exp(−π γ_n/2 / sqrt(2 k_n − γ_n²/4)) = 0.586, t_c = π/sqrt(2k_n − γ_n²/4).
-    let analytic_tc = p.collision_time(0.5);
-    assert!((p.restitution(0.5) - 0.586).abs() < 5e-4);
-    assert!((e_n - 0.586).abs() < 3e-3, "e_n = {e_n}");
-    assert!(
-        (tc / analytic_tc - 1.0).abs() < 0.03,
-        "t_c = {tc}, analytic {analytic_tc}"
+    let (exact, exact_tc) = closed_form(0.5);
+    eprintln!(
+        "grain–grain at dt = 1e-5: e_n = {e_n:.6}, t_c = {tc:.4e}; closed form {exact:.6}, {exact_tc:.4e}"
     );
-    assert!((tc / 7.1e-3 - 1.0).abs() < 0.03, "t_c = {tc}");
+    assert!((exact - 0.5860).abs() < 1e-4 && (exact_tc - 7.1257e-3).abs() < 1e-7);
+    assert!((p.restitution(0.5) - exact).abs() < 1e-12);
+    assert!((p.collision_time(0.5) - exact_tc).abs() < 1e-15);
+    // Measured +1.6e-4 from the closed form: O(dt) discretization, well inside 1e-3 (0.17 %).
+    assert!((e_n - exact).abs() < 1e-3, "e_n = {e_n}, closed form {exact}");
+    // Contact steps counted in whole steps: at most one step (0.14 %) from t_c.
+    assert!(
+        (tc - exact_tc).abs() <= p.dt * (1.0 + 1e-9),
+        "t_c = {tc}, closed form {exact_tc}"
+    );
 }
 
 #[test]
 fn head_on_restitution_at_the_paper_time_step() {
-    // dt = 1e-4 (71 steps per contact): measured e_n = 0.5936, +1.3 % from the closed form. The gap
-    // is a whole number of steps' travel, so the contact begins at zero overlap, a degenerate phase: any
-    // other phase gives 0.5847 (`tapas levers --collisions`).
+    // dt = 1e-4 (71 steps per contact). The gap is a whole number of steps' travel, so the contact begins
+    // exactly one step's travel deep, where the contact ends one step early: e_n = 0.5936 in 70 steps,
+    // +1.3 % from the closed form; any other phase gives 0.5847 in 71 (`tapas levers --collisions`).
     let p = Params {
         gravity: 0.0,
         ..params(Model::Quasi2d, 27.3)
     };
-    let (e_n, tc, _, _) = head_on(p, 1.0);
-    assert!((e_n - 0.586).abs() < 0.01, "e_n = {e_n}");
-    assert!((tc / 7.125e-3 - 1.0).abs() < 0.03, "t_c = {tc}");
+    let (e_n, tc, _, _) = head_on(p.clone(), 1.0);
+    let (recurrence, steps) = verlet_contact(0.5, p.dt, 0.0, 0.0, 1.0);
+    eprintln!(
+        "grain–grain at dt = 1e-4: e_n = {e_n:.6} in {tc:.4e}; recurrence {recurrence:.6} in {steps} steps"
+    );
+    assert!((recurrence - 0.59364).abs() < 1e-5 && steps == 70);
+    assert!(
+        (e_n - recurrence).abs() < 1e-6,
+        "e_n = {e_n}, recurrence {recurrence}"
+    );
+    assert!((tc - steps as f64 * p.dt).abs() < 1e-9, "t_c = {tc}");
+    // Every other phase: the generic value.
+    let (generic, steps) = verlet_contact(0.5, p.dt, 0.0, -0.5e-4, 1.0);
+    assert!(
+        (generic - 0.58473).abs() < 1e-5 && steps == 71,
+        "{generic} in {steps}"
+    );
 }
 
 #[test]
 fn grain_dropped_on_base_restitution() {
-    // Falls from z = 20: impact speed 6.2, so gravity during the 0.01-long contact shifts e_n by < 2e-3.
+    // Falls from z = 20: impact speed 6.2, so gravity during the 0.01-long contact shifts e_n by < 1e-3;
+    // the Verlet recurrence includes gravity and the fall, so the engine must match it to rounding.
     let p = Params {
         dt: 1e-5,
         ..params(Model::Quasi2d, 27.3)
     };
     let (e_n, tc) = drop_on_base(p.clone(), 20.0);
-    assert!((p.restitution(1.0) - 0.464).abs() < 5e-4);
-    assert!((e_n - 0.464).abs() < 3e-3, "grain–wall e_n = {e_n}");
-    assert!((tc / p.collision_time(1.0) - 1.0).abs() < 0.03, "t_c = {tc}");
-    // At the paper's dt the discretization error stays below 0.01 as for pairs.
-    let (e_n, _) = drop_on_base(params(Model::Quasi2d, 27.3), 20.0);
-    assert!((e_n - 0.464).abs() < 0.01, "grain–wall e_n at dt = 1e-4: {e_n}");
+    let (exact, exact_tc) = closed_form(1.0);
+    let (recurrence, steps) = verlet_contact(1.0, p.dt, 1.0, 0.5 - 20.0, 0.0);
+    eprintln!(
+        "grain–wall at dt = 1e-5: e_n = {e_n:.6}, t_c = {tc:.4e}; closed form {exact:.6}, {exact_tc:.4e}; \
+         recurrence {recurrence:.6} in {steps} steps"
+    );
+    assert!((exact - 0.4644).abs() < 1e-4);
+    assert!((p.restitution(1.0) - exact).abs() < 1e-12);
+    assert!(
+        (e_n - recurrence).abs() < 1e-6,
+        "grain–wall e_n = {e_n}, recurrence {recurrence}"
+    );
+    // Measured −6.5e-4 from the closed form (discretization and gravity), inside 1e-3 (0.2 %).
+    assert!(
+        (e_n - exact).abs() < 1e-3,
+        "grain–wall e_n = {e_n}, closed form {exact}"
+    );
+    assert!(
+        (tc - steps as f64 * p.dt).abs() < 1e-9,
+        "t_c = {tc}, {steps} steps"
+    );
+    assert!(
+        (tc - exact_tc).abs() < 0.005 * exact_tc,
+        "t_c = {tc}, closed form {exact_tc}"
+    );
+    // At the paper's dt: the engine against the recurrence, and both 2.1e-3 (0.45 %) below the closed form
+    // for this fall's contact phase.
+    let p = params(Model::Quasi2d, 27.3);
+    let (e_n, _) = drop_on_base(p.clone(), 20.0);
+    let (recurrence, _) = verlet_contact(1.0, p.dt, 1.0, 0.5 - 20.0, 0.0);
+    eprintln!("grain–wall at dt = 1e-4: e_n = {e_n:.6}, recurrence {recurrence:.6}");
+    assert!(
+        (e_n - recurrence).abs() < 1e-6,
+        "grain–wall e_n at dt = 1e-4: {e_n}, recurrence {recurrence}"
+    );
+    assert!(
+        (e_n - exact + 2.1e-3).abs() < 1e-4,
+        "grain–wall e_n at dt = 1e-4: {e_n}, closed form {exact}"
+    );
 }
 
 #[test]

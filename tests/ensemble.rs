@@ -329,8 +329,40 @@ fn the_command_writes_three_tables_and_prints_the_collapse() {
     .unwrap();
     assert_eq!(rt.len(), 12);
     let ct = Table::read(&t.join(schema::collapse_file(LAYER)), &schema::collapse_schema()).unwrap();
-    // One width with two heights: 2 observables × 3 axes, unless the ε ranges fail to overlap.
-    assert!(ct.len() >= 2 && ct.len() <= 6, "{}", ct.len());
+    // One width with two heights whose ranges overlap on every axis: one row per observable (φ, Tr Σ)
+    // and axis (Γ, ε of Eq. 2, ε measured), in that order. The ranges follow from the ramp Γ = 8, 4:
+    // ε_eq2 = 1 + (Γ/ω)²/(2h) spans [1 + 4/30, 1 + 16/30] at h = 15 and [1 + 4/36, 1 + 16/36] at h = 18;
+    // ε measured does not depend on h here (zcm_max and zcm_rest do not), so both curves share it.
+    assert_eq!(ct.len(), 6);
+    assert_eq!(ct.u32(ecol::CURVES).unwrap(), &[2; 6]);
+    let eps_measured = |gi: u32| {
+        mean(
+            &window(gi, 3)
+                .iter()
+                .map(|&tap| zcm_max(gi, tap) / zcm_rest(tap - 1))
+                .collect::<Vec<_>>(),
+        )
+    };
+    let lo = [GAMMAS[1], 1.0 + 4.0 / 30.0, eps_measured(1)];
+    let hi = [GAMMAS[0], 1.0 + 16.0 / 36.0, eps_measured(0)];
+    let (x_lo, x_hi, spread) = (
+        ct.f64(ecol::X_LO).unwrap(),
+        ct.f64(ecol::X_HI).unwrap(),
+        ct.f64(ecol::SPREAD).unwrap(),
+    );
+    for k in 0..6 {
+        assert!((x_lo[k] - lo[k % 3]).abs() < 1e-12, "row {k}: x_lo {}", x_lo[k]);
+        assert!((x_hi[k] - hi[k % 3]).abs() < 1e-12, "row {k}: x_hi {}", x_hi[k]);
+    }
+    // Where both curves share their abscissae (Γ, ε measured) the spread is the constant gap between the
+    // heights: φ rises 0.002 per unit h, Tr Σ falls 1 per unit h, over h = 15 → 18.
+    for (k, gap) in [(0, 0.006), (2, 0.006), (3, 3.0), (5, 3.0)] {
+        assert!(
+            (spread[k] - gap).abs() < 1e-9,
+            "row {k}: spread {} vs {gap}",
+            spread[k]
+        );
+    }
     assert!(
         stdout.contains("collapse of the h-curves") && stdout.contains("gamma"),
         "{stdout}"

@@ -227,9 +227,14 @@ fn killed_campaign_finishes_only_its_missing_runs_and_files_do_not_depend_on_job
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    let t0 = std::time::Instant::now();
-    while !killed.join("L=8.3/h=6/realization=1/taps.parquet").is_file() {
-        assert!(t0.elapsed() < Duration::from_secs(120), "no run completed");
+    let first = killed.join("L=8.3/h=6/realization=1/taps.parquet");
+    while !first.is_file() {
+        // Waiting ends with the run complete or the campaign gone; gone first is a failed run.
+        let exited = p.try_wait().unwrap().is_some();
+        assert!(
+            !exited || first.is_file(),
+            "campaign exited before L=8.3/h=6/realization=1 was complete"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     std::thread::sleep(Duration::from_millis(300));

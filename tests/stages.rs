@@ -40,6 +40,13 @@ fn base_run() -> &'static Path {
     })
 }
 
+/// What the observables stage measures on [`base_run`] in the layer D = 3, T = 3 (tap 0, then the three
+/// taps): N_a, φ_conf and the coordination number.
+const MEASURED_N_A: [u32; 4] = [22, 20, 20, 17];
+const MEASURED_PHI_CONF: [f64; 4] = [0.81896, 0.80304, 0.80551, 0.78889];
+/// Contacts per layer grain: 92/22, 82/20, 86/20, 76/17.
+const MEASURED_COORDINATION: [f64; 4] = [92.0 / 22.0, 82.0 / 20.0, 86.0 / 20.0, 76.0 / 17.0];
+
 fn copy_run(name: &str) -> PathBuf {
     let src = base_run();
     let dst = src.parent().unwrap().join(name);
@@ -100,10 +107,69 @@ fn chain_gives_physical_observables_and_layers_live_side_by_side() {
     )
     .unwrap();
     assert_eq!(obs.len(), 4, "tap 0 and three taps");
-    let n_a = obs.u32(dcol::N_A).unwrap();
-    assert!(n_a.iter().all(|&n| (10..=40).contains(&n)), "N_a {n_a:?}");
-    for phi in f64_col(&obs, dcol::PHI_CONF) {
-        assert!(phi > 0.75 && phi < 0.92, "φ_conf {phi}");
+    assert_eq!(obs.u32(schema::col::TAP).unwrap(), &[0, 1, 2, 3]);
+    let (n_a, phi_conf, coordination) = (
+        obs.u32(dcol::N_A).unwrap(),
+        f64_col(&obs, dcol::PHI_CONF),
+        f64_col(&obs, dcol::COORDINATION),
+    );
+    eprintln!("N_a {n_a:?}, φ_conf {phi_conf:?}, coordination {coordination:?}");
+    // Recomputed from the stage's own inputs: N_a the layer file's rows, φ_conf the mean φ_local of the
+    // voronoi file, the coordination the contacts (walls included) of the layer grains.
+    let layer = Table::read(&run.join("layer_shallow.parquet"), &schema::layer_schema()).unwrap();
+    let voronoi = Table::read(&run.join("voronoi_shallow.parquet"), &schema::voronoi_schema()).unwrap();
+    let contacts = Table::read(&run.join(schema::CONTACTS_FILE), &schema::contacts_schema()).unwrap();
+    let (layer_tap, layer_grain) = (
+        layer.u32(schema::col::TAP).unwrap(),
+        layer.u32(schema::col::GRAIN).unwrap(),
+    );
+    let (voronoi_tap, phi_local) = (
+        voronoi.u32(schema::col::TAP).unwrap(),
+        f64_col(&voronoi, dcol::PHI_LOCAL),
+    );
+    let (contact_tap, ci, cj) = (
+        contacts.u32(schema::col::TAP).unwrap(),
+        contacts.u32(schema::col::I).unwrap(),
+        contacts.i64(schema::col::J).unwrap(),
+    );
+    for tap in 0..4u32 {
+        let k = tap as usize;
+        let members: Vec<u32> = (0..layer.len())
+            .filter(|&r| layer_tap[r] == tap)
+            .map(|r| layer_grain[r])
+            .collect();
+        assert_eq!(n_a[k] as usize, members.len(), "tap {tap}: N_a");
+        let phis: Vec<f64> = (0..voronoi.len())
+            .filter(|&r| voronoi_tap[r] == tap)
+            .map(|r| phi_local[r])
+            .collect();
+        assert_eq!(phis.len(), members.len(), "tap {tap}: voronoi rows");
+        let phi_mean = phis.iter().sum::<f64>() / phis.len() as f64;
+        assert!(
+            (phi_conf[k] - phi_mean).abs() < 1e-12,
+            "tap {tap}: φ_conf {} vs {phi_mean}",
+            phi_conf[k]
+        );
+        let touches = |g: u32| {
+            (0..contacts.len())
+                .filter(|&r| contact_tap[r] == tap && (ci[r] == g || cj[r] == i64::from(g)))
+                .count()
+        };
+        let z = members.iter().map(|&g| touches(g)).sum::<usize>() as f64 / members.len() as f64;
+        assert!(
+            (coordination[k] - z).abs() < 1e-12,
+            "tap {tap}: coordination {} vs {z}",
+            coordination[k]
+        );
+    }
+    // The run is seeded and bit-reproducible: the values it measures, to well under 1 %.
+    assert_eq!(n_a, MEASURED_N_A, "N_a");
+    for (k, (phi, z)) in phi_conf.iter().zip(&coordination).enumerate() {
+        assert!((phi - MEASURED_PHI_CONF[k]).abs() < 5e-4, "tap {k}: φ_conf {phi}");
+        assert!(
+            (z - MEASURED_COORDINATION[k]).abs() < 5e-3,
+            "tap {k}: coordination {z}"
+        );
     }
     // The literal Σ is negative under compression; a static grain's tensor is symmetric to its torque
     // residual, so the layer means of Σxz and Σzx agree closely.
@@ -111,10 +177,6 @@ fn chain_gives_physical_observables_and_layers_live_side_by_side() {
     for ((t, a), b) in f64_col(&obs, dcol::TR_SIGMA).iter().zip(&sxz).zip(&szx) {
         assert!(*t < 0.0, "Tr Σ {t}");
         assert!((a - b).abs() < 0.02 * t.abs(), "Σxz {a} vs Σzx {b}");
-    }
-    // Coordination of a static frictional pack: between 3 and 6 contacts per grain (walls included).
-    for z in f64_col(&obs, dcol::COORDINATION) {
-        assert!(z > 3.0 && z < 6.0, "coordination {z}");
     }
     // The stress file has every grain of every configuration.
     let st = Table::read(&run.join(schema::STRESS_FILE), &schema::stress_schema()).unwrap();

@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod corrupt;
+
 use nalgebra::Vector3;
 use tapas::sim::pack::{DEFAULT_AREA_FRACTION, StaticCriterion, random_column, settle};
 use tapas::sim::{Engine, Model, Params};
