@@ -75,7 +75,7 @@ fn stress_identities_hold_on_a_settled_column() {
 }
 
 #[test]
-fn packing_fraction_of_the_papers_layer_is_physical() {
+fn papers_layer_of_a_seeded_column_has_its_measured_n_a_and_phi_conf() {
     let e = column();
     let xs: Vec<f64> = e.kinematics().iter().map(|k| k.x.x).collect();
     let zs: Vec<f64> = e.kinematics().iter().map(|k| k.x.z).collect();

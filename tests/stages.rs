@@ -79,7 +79,7 @@ fn f64_col(t: &Table, name: &str) -> Vec<f64> {
 }
 
 #[test]
-fn chain_gives_physical_observables_and_layers_live_side_by_side() {
+fn chain_gives_observables_its_inputs_imply_and_layers_live_side_by_side() {
     let run = copy_run("chain");
     let r = run.to_str().unwrap();
     ok(&["surface", r]);
