@@ -38,10 +38,7 @@ pub mod campaign_col {
         EPS_MEASURED,
     ];
     /// Quantities whose fluctuations are also given scaled by √N_a.
-    pub const SCALED: [&str; 2] = [
-        stage_col::PHI_CONF,
-        stage_col::TR_SIGMA,
-    ];
+    pub const SCALED: [&str; 2] = [stage_col::PHI_CONF, stage_col::TR_SIGMA];
     /// Realization table: mean of `q` over the window. Ensemble table: mean over realizations of that.
     pub fn mean(q: &str) -> String {
         q.to_string()
