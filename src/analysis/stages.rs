@@ -299,7 +299,7 @@ pub fn observables_stage(inp: &ObservablesInput) -> Result<Columns> {
     let (ci, cj) = (inp.contacts.u32(run_col::I)?, inp.contacts.i64(run_col::J)?);
     let contact_groups: HashMap<u32, std::ops::Range<usize>> =
         inp.contacts.groups(run_col::TAP)?.into_iter().collect();
-    let mut out: Vec<Vec<f64>> = vec![Vec::new(); 11];
+    let mut rows: Vec<ObservablesRow> = Vec::new();
     let (mut taps, mut n_a) = (Vec::new(), Vec::new());
     let confs = configurations(inp.configs)?;
     if let Some(extra) = contact_groups
@@ -382,35 +382,67 @@ pub fn observables_stage(inp: &ObservablesInput) -> Result<Columns> {
         };
         taps.push(c.tap);
         n_a.push(n as u32);
-        let row = [
+        rows.push(ObservablesRow {
             phi_conf,
-            if area_sum > 0.0 {
+            phi_conf_area: if area_sum > 0.0 {
                 n as f64 * std::f64::consts::FRAC_PI_4 / area_sum
             } else {
                 0.0
             },
-            mean(&tensor),
-            mean(&comp(0)),
-            mean(&comp(4)),
-            mean(&comp(8)),
-            mean(&comp(2)),
-            mean(&comp(6)),
-            c.z.iter().sum::<f64>() / c.z.len() as f64,
-            roughness(&prof),
-            mean(&|g| f64::from(coordination[g as usize])),
-        ];
-        for (o, v) in out.iter_mut().zip(row) {
-            o.push(v);
-        }
+            tr_sigma: mean(&tensor),
+            sigma_xx: mean(&comp(0)),
+            sigma_yy: mean(&comp(4)),
+            sigma_zz: mean(&comp(8)),
+            sigma_xz: mean(&comp(2)),
+            sigma_zx: mean(&comp(6)),
+            z_cm: c.z.iter().sum::<f64>() / c.z.len() as f64,
+            roughness: roughness(&prof),
+            coordination: mean(&|g| f64::from(coordination[g as usize])),
+        });
     }
-    let mut cols = vec![ColumnData::U32(taps), ColumnData::U32(n_a)];
-    cols.extend(out.into_iter().map(ColumnData::F64));
-    Ok(cols)
+    let column = |f: fn(&ObservablesRow) -> f64| ColumnData::F64(rows.iter().map(f).collect());
+    // In the order of `schema::observables_schema`.
+    Ok(vec![
+        ColumnData::U32(taps),
+        ColumnData::U32(n_a),
+        column(|r| r.phi_conf),
+        column(|r| r.phi_conf_area),
+        column(|r| r.tr_sigma),
+        column(|r| r.sigma_xx),
+        column(|r| r.sigma_yy),
+        column(|r| r.sigma_zz),
+        column(|r| r.sigma_xz),
+        column(|r| r.sigma_zx),
+        column(|r| r.z_cm),
+        column(|r| r.roughness),
+        column(|r| r.coordination),
+    ])
+}
+
+/// The layer averages of one configuration (the observables table's columns after `tap` and `n_a`).
+struct ObservablesRow {
+    /// φ_conf: mean φ_local of the layer grains (paper Sec. III C).
+    phi_conf: f64,
+    /// N_a (π d²/4) / Σ A_cell: the area-weighted definition.
+    phi_conf_area: f64,
+    /// Mean Tr Σ (xz trace) of the layer grains.
+    tr_sigma: f64,
+    sigma_xx: f64,
+    sigma_yy: f64,
+    sigma_zz: f64,
+    sigma_xz: f64,
+    sigma_zx: f64,
+    /// Centre-of-mass height of all grains.
+    z_cm: f64,
+    /// Roughness of the free-surface profile.
+    roughness: f64,
+    /// Mean contacts (walls included) per layer grain.
+    coordination: f64,
 }
 
 /// Reads the run table `file` of `dir` with its schema; when missing, the error names the command that
 /// produces it.
-pub fn input(dir: &Path, file: &str) -> Result<Table> {
+pub fn read_input(dir: &Path, file: &str) -> Result<Table> {
     let (schema, producer) = match file {
         schema::CONFIGS_FILE => (schema::configs_schema(), "tapas simulate"),
         schema::CONTACTS_FILE => (schema::contacts_schema(), "tapas simulate"),
@@ -440,7 +472,7 @@ pub fn input(dir: &Path, file: &str) -> Result<Table> {
 
 /// Writes a stage's output next to its inputs with metadata: the stage, its parameters and inputs, and the
 /// run's own parameters carried over from configs.parquet.
-pub fn output(
+pub fn write_output(
     dir: &Path,
     file: &str,
     schema: arrow::datatypes::SchemaRef,
@@ -467,11 +499,11 @@ pub fn width_of(dir: &Path) -> Result<f64> {
 
 /// `tapas surface` on one run: surface.parquet and profile.parquet from configs.parquet.
 pub fn surface_run(dir: &Path, p: &SurfaceParams) -> Result<()> {
-    let configs = input(dir, schema::CONFIGS_FILE)?;
+    let configs = read_input(dir, schema::CONFIGS_FILE)?;
     let (depths, profile) = surface_stage(&configs, width_of(dir)?, p)?;
     let params = format!("{p:?}");
     let inputs = [schema::CONFIGS_FILE];
-    output(
+    write_output(
         dir,
         schema::SURFACE_FILE,
         schema::surface_schema(),
@@ -480,7 +512,7 @@ pub fn surface_run(dir: &Path, p: &SurfaceParams) -> Result<()> {
         &params,
         &inputs,
     )?;
-    output(
+    write_output(
         dir,
         schema::PROFILE_FILE,
         schema::profile_schema(),
@@ -493,10 +525,10 @@ pub fn surface_run(dir: &Path, p: &SurfaceParams) -> Result<()> {
 
 /// `tapas layer` on one run: the layer file `name` from configs.parquet and surface.parquet.
 pub fn layer_run(dir: &Path, p: &LayerParams, name: &str) -> Result<()> {
-    let configs = input(dir, schema::CONFIGS_FILE)?;
-    let surf = input(dir, schema::SURFACE_FILE)?;
+    let configs = read_input(dir, schema::CONFIGS_FILE)?;
+    let surf = read_input(dir, schema::SURFACE_FILE)?;
     let profile = if p.flat {
-        Some(input(dir, schema::PROFILE_FILE)?)
+        Some(read_input(dir, schema::PROFILE_FILE)?)
     } else {
         None
     };
@@ -506,7 +538,7 @@ pub fn layer_run(dir: &Path, p: &LayerParams, name: &str) -> Result<()> {
     } else {
         &[schema::CONFIGS_FILE, schema::SURFACE_FILE]
     };
-    output(
+    write_output(
         dir,
         &schema::layer_file(name),
         schema::layer_schema(),
@@ -520,11 +552,11 @@ pub fn layer_run(dir: &Path, p: &LayerParams, name: &str) -> Result<()> {
 /// `tapas voronoi` on one run, for layer `layer`.
 pub fn voronoi_run(dir: &Path, layer: &str) -> Result<()> {
     let layer_file = schema::layer_file(layer);
-    let configs = input(dir, schema::CONFIGS_FILE)?;
-    let members = input(dir, &layer_file)?;
+    let configs = read_input(dir, schema::CONFIGS_FILE)?;
+    let members = read_input(dir, &layer_file)?;
     let cols = voronoi_stage(&configs, &members)?;
     let inputs = [schema::CONFIGS_FILE, layer_file.as_str()];
-    output(
+    write_output(
         dir,
         &schema::voronoi_file(layer),
         schema::voronoi_schema(),
@@ -537,11 +569,11 @@ pub fn voronoi_run(dir: &Path, layer: &str) -> Result<()> {
 
 /// `tapas stress` on one run.
 pub fn stress_run(dir: &Path) -> Result<()> {
-    let configs = input(dir, schema::CONFIGS_FILE)?;
-    let contacts = input(dir, schema::CONTACTS_FILE)?;
+    let configs = read_input(dir, schema::CONFIGS_FILE)?;
+    let contacts = read_input(dir, schema::CONTACTS_FILE)?;
     let cols = stress_stage(&configs, &contacts)?;
     let inputs = [schema::CONFIGS_FILE, schema::CONTACTS_FILE];
-    output(
+    write_output(
         dir,
         schema::STRESS_FILE,
         schema::stress_schema(),
@@ -555,12 +587,12 @@ pub fn stress_run(dir: &Path) -> Result<()> {
 /// `tapas observables` on one run, for layer `layer`.
 pub fn observables_run(dir: &Path, layer: &str) -> Result<()> {
     let (layer_file, voronoi_file) = (schema::layer_file(layer), schema::voronoi_file(layer));
-    let configs = input(dir, schema::CONFIGS_FILE)?;
-    let contacts = input(dir, schema::CONTACTS_FILE)?;
-    let profile = input(dir, schema::PROFILE_FILE)?;
-    let members = input(dir, &layer_file)?;
-    let voronoi = input(dir, &voronoi_file)?;
-    let stress = input(dir, schema::STRESS_FILE)?;
+    let configs = read_input(dir, schema::CONFIGS_FILE)?;
+    let contacts = read_input(dir, schema::CONTACTS_FILE)?;
+    let profile = read_input(dir, schema::PROFILE_FILE)?;
+    let members = read_input(dir, &layer_file)?;
+    let voronoi = read_input(dir, &voronoi_file)?;
+    let stress = read_input(dir, schema::STRESS_FILE)?;
     let inp = ObservablesInput {
         configs: &configs,
         contacts: &contacts,
@@ -578,7 +610,7 @@ pub fn observables_run(dir: &Path, layer: &str) -> Result<()> {
         voronoi_file.as_str(),
         schema::STRESS_FILE,
     ];
-    output(
+    write_output(
         dir,
         &schema::observables_file(layer),
         schema::observables_schema(),

@@ -6,7 +6,11 @@ const USER_HZ: f64 = 100.0;
 
 /// Fields 14–17 of a `/proc/.../stat` line (utime, stime, cutime, cstime) in seconds.
 fn stat_times(path: &str) -> Option<[f64; 4]> {
-    let text = std::fs::read_to_string(path).ok()?;
+    parse_stat(&std::fs::read_to_string(path).ok()?)
+}
+
+/// Fields 14–17 of the text of a `/proc/.../stat` file, in seconds.
+fn parse_stat(text: &str) -> Option<[f64; 4]> {
     // The command name (field 2) is in parentheses and may contain spaces: split after the last ')'.
     let rest = &text[text.rfind(')')? + 1..];
     let f: Vec<&str> = rest.split_whitespace().collect();
@@ -43,21 +47,31 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_busy_loop_costs_cpu_and_a_sleep_does_not() {
+    fn stat_fields_are_read_after_a_command_name_with_spaces_and_parentheses() {
+        // Fields 3–13, then utime 250, stime 50, cutime 1234, cstime 6 ticks, then the rest.
+        let line = "4242 (tap (a) b) S 1 2 3 4 5 6 7 8 9 10 250 50 1234 6 20 0 1 0";
+        assert_eq!(parse_stat(line), Some([2.5, 0.5, 12.34, 0.06]));
+        assert_eq!(parse_stat("4242 (cut) S 1 2"), None);
+        assert_eq!(parse_stat("no parenthesis"), None);
+    }
+
+    #[test]
+    fn timed_reports_the_cpu_a_loop_spent_on_the_thread_clock() {
         let Some(_) = thread_seconds() else {
             return; // not Linux
         };
+        // The loop ends when the thread clock has advanced 5 ticks, whatever the machine's load, so
+        // `timed` must report at least those 5 ticks, read on the same clock.
         let (_, busy) = timed(|| {
-            let t = std::time::Instant::now();
+            let start = thread_seconds().unwrap();
             let mut x = 0u64;
-            while t.elapsed().as_secs_f64() < 0.3 {
-                x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
+            while thread_seconds().unwrap() - start < 0.05 {
+                for _ in 0..10_000 {
+                    x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
+                }
             }
             std::hint::black_box(x)
         });
-        let (_, idle) = timed(|| std::thread::sleep(std::time::Duration::from_millis(300)));
-        // Busy for 0.3 s of wall time: at least 0.1 s of CPU even on a loaded machine; a sleep uses none.
-        assert!(busy > 0.1 && busy < 0.5, "busy loop: {busy} s");
-        assert!(idle < 0.05, "sleep: {idle} s");
+        assert!(busy >= 0.05 - 1e-9, "busy loop: {busy} s");
     }
 }

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use crate::analysis::layer::LayerParams;
-use crate::analysis::stages::input;
+use crate::analysis::stages::read_input;
 use crate::ensemble::rows::EnsembleRow;
 use crate::ensemble::statistics::ensemble_rows;
 use crate::error::{Error, Result};
@@ -41,11 +41,11 @@ pub fn read_ensemble(path: &Path) -> Result<Vec<EnsembleRow>> {
 /// The picture of configuration `tap` (default: the last) of the run in `dir`, with the members of layer
 /// `layer` and the free-surface profile.
 pub fn config_picture(dir: &Path, layer: &str, tap: Option<u32>) -> Result<ConfigPicture> {
-    let configs = input(dir, schema::CONFIGS_FILE)?;
-    let profile = input(dir, schema::PROFILE_FILE)?;
+    let configs = read_input(dir, schema::CONFIGS_FILE)?;
+    let profile = read_input(dir, schema::PROFILE_FILE)?;
     let layer_name = schema::layer_file(layer);
-    let members = input(dir, &layer_name)?;
-    let taps = input(dir, schema::TAPS_FILE)?;
+    let members = read_input(dir, &layer_name)?;
+    let taps = read_input(dir, schema::TAPS_FILE)?;
     let params = read_metadata(&dir.join(&layer_name))?
         .into_iter()
         .find(|(k, _)| k == "tapas.stage_params")
