@@ -14,7 +14,7 @@ use rayon::prelude::*;
 use crate::analysis::stages::{Columns, find_runs};
 use crate::ensemble::rows::{EnsembleRow, Stat};
 use crate::error::{Error, Result};
-use crate::io::run_dir::read_run_info;
+use crate::io::run_dir::{hive_keys, read_run_info};
 use crate::io::schema::{self, ColumnData, campaign_col, hive, run_col, stage_col};
 use crate::io::table::Table;
 
@@ -50,53 +50,19 @@ struct RunKey {
     n_grains: u32,
 }
 
-/// Hive keys of a run directory, from its last three path components.
+/// Hive keys and grain count of a run directory.
 fn run_key(dir: &Path) -> Result<RunKey> {
-    let bad = |what: String| Error::Format {
-        path: dir.to_path_buf(),
-        what,
-    };
-    let parts: Vec<String> = dir
-        .components()
-        .rev()
-        .take(3)
-        .map(|c| c.as_os_str().to_string_lossy().into_owned())
-        .collect();
-    let value = |k: usize, key: &str| -> Result<String> {
-        parts
-            .get(k)
-            .and_then(|p| p.strip_prefix(&format!("{key}=")))
-            .map(str::to_string)
-            .ok_or_else(|| {
-                bad(format!(
-                    "not in a campaign tree: expected …/{}=…/{}=…/{}=…/ (produce one with `tapas campaign`)",
-                    hive::WIDTH,
-                    hive::HEIGHT,
-                    hive::REALIZATION
-                ))
-            })
-    };
-    let num = |k: usize, key: &str| -> Result<f64> {
-        let v = value(k, key)?;
-        v.parse::<f64>()
-            .ok()
-            .filter(|x| x.is_finite() && *x > 0.0)
-            .ok_or_else(|| bad(format!("partition `{key}={v}` is not a positive number")))
-    };
-    let realization = value(0, hive::REALIZATION)?;
-    let realization = realization.parse::<u32>().map_err(|_| {
-        bad(format!(
-            "partition `{}={realization}` is not an integer",
-            hive::REALIZATION
-        ))
-    })?;
+    let keys = hive_keys(dir)?;
     let cfg = read_run_info(dir)?;
     Ok(RunKey {
         dir: dir.to_path_buf(),
-        width: num(2, hive::WIDTH)?,
-        height: num(1, hive::HEIGHT)?,
-        realization,
-        n_grains: u32::try_from(cfg.n_grains).map_err(|_| bad("n_grains exceeds u32".into()))?,
+        width: keys.width,
+        height: keys.height,
+        realization: keys.realization,
+        n_grains: u32::try_from(cfg.n_grains).map_err(|_| Error::Format {
+            path: dir.to_path_buf(),
+            what: "n_grains exceeds u32".into(),
+        })?,
     })
 }
 

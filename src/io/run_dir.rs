@@ -101,3 +101,63 @@ pub fn read_run_info(dir: &Path) -> Result<RunInfo> {
         text,
     })
 }
+
+/// The hive keys of a run directory `…/L=…/h=…/realization=…/`: which system and realization it is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HiveKeys {
+    /// Cell width L [d].
+    pub width: f64,
+    /// Nominal column height h [d].
+    pub height: f64,
+    /// Realization index.
+    pub realization: u32,
+}
+
+/// The hive keys of run directory `dir`, from its last three path components; the error names the
+/// directory and the partition at fault.
+pub fn hive_keys(dir: &Path) -> Result<HiveKeys> {
+    use schema::hive;
+    let bad = |what: String| Error::Format {
+        path: dir.to_path_buf(),
+        what,
+    };
+    let parts: Vec<String> = dir
+        .components()
+        .rev()
+        .take(3)
+        .map(|c| c.as_os_str().to_string_lossy().into_owned())
+        .collect();
+    let value = |k: usize, key: &str| -> Result<String> {
+        parts
+            .get(k)
+            .and_then(|p| p.strip_prefix(&format!("{key}=")))
+            .map(str::to_string)
+            .ok_or_else(|| {
+                bad(format!(
+                    "not in a campaign tree: expected …/{}=…/{}=…/{}=…/ (produce one with `tapas campaign`)",
+                    hive::WIDTH,
+                    hive::HEIGHT,
+                    hive::REALIZATION
+                ))
+            })
+    };
+    let num = |k: usize, key: &str| -> Result<f64> {
+        let v = value(k, key)?;
+        v.parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite() && *x > 0.0)
+            .ok_or_else(|| bad(format!("partition `{key}={v}` is not a positive number")))
+    };
+    let realization = value(0, hive::REALIZATION)?;
+    let realization = realization.parse::<u32>().map_err(|_| {
+        bad(format!(
+            "partition `{}={realization}` is not an integer",
+            hive::REALIZATION
+        ))
+    })?;
+    Ok(HiveKeys {
+        width: num(2, hive::WIDTH)?,
+        height: num(1, hive::HEIGHT)?,
+        realization,
+    })
+}

@@ -4,8 +4,9 @@
 
 use std::path::Path;
 
-use crate::error::{Error, Result};
-use crate::io::schema::{self, hive, run_col, stage_col};
+use crate::error::Result;
+use crate::io::run_dir::hive_keys;
+use crate::io::schema::{self, run_col, stage_col};
 use crate::io::table::Table;
 
 use super::stats::{mean_se, realizations_needed};
@@ -26,16 +27,8 @@ pub struct DepthProfile {
 }
 
 /// The hive keys (L, h) of a run directory `…/L=…/h=…/realization=…/`.
-pub fn hive_system(dir: &Path) -> Option<(f64, f64)> {
-    let part = |k: usize, key: &str| -> Option<f64> {
-        let c = dir.components().rev().nth(k)?;
-        c.as_os_str()
-            .to_str()?
-            .strip_prefix(&format!("{key}="))?
-            .parse()
-            .ok()
-    };
-    Some((part(2, hive::WIDTH)?, part(1, hive::HEIGHT)?))
+pub fn hive_system(dir: &Path) -> Result<(f64, f64)> {
+    hive_keys(dir).map(|k| (k.width, k.height))
 }
 
 /// Depth bins of one run: −Tr Σ and −Σzz per grain in the averaging windows (the last `k_avg` taps of each
@@ -119,10 +112,7 @@ pub fn read_depth_profiles(
 ) -> Result<Vec<DepthProfile>> {
     let mut out: Vec<DepthProfile> = Vec::new();
     for dir in runs {
-        let (width, height) = hive_system(dir).ok_or_else(|| Error::Format {
-            path: dir.clone(),
-            what: "not in a campaign tree (…/L=…/h=…/realization=…/)".into(),
-        })?;
+        let (width, height) = hive_system(dir)?;
         if !dir.join(schema::STRESS_FILE).is_file() || !dir.join(schema::SURFACE_FILE).is_file() {
             continue;
         }
@@ -148,7 +138,7 @@ pub fn read_depth_profiles(
 pub fn read_roughness(runs: &[std::path::PathBuf], layer: &str) -> Result<Vec<(f64, f64, f64)>> {
     let mut acc: Vec<(f64, f64, f64, usize)> = Vec::new();
     for dir in runs {
-        let Some((w, h)) = hive_system(dir) else { continue };
+        let (w, h) = hive_system(dir)?;
         let f = dir.join(schema::observables_file(layer));
         if !f.is_file() {
             continue;
