@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::figures::{MTR, PHI, fmt_dim, register_fonts};
+use super::figures::{MINUS_TR_SIGMA, PHI, fmt_dim, register_fonts};
 use super::render::{Grid, Panel, Pt, Series, style_for, write_svg_png};
 use crate::ensemble::findings::stats::mean_se;
 use crate::ensemble::findings::{DepthProfile, Q, System};
@@ -75,7 +75,7 @@ fn pressure_depth(profiles: &[DepthProfile]) -> Grid {
             Panel {
                 title: "(a) −Tr Σ per grain vs depth".into(),
                 x_label: "depth below the free surface (d)".into(),
-                y_label: MTR.into(),
+                y_label: MINUS_TR_SIGMA.into(),
                 series: series(0),
             },
             Panel {
@@ -167,13 +167,13 @@ fn flat_layer(follow: &[System], flat: &[System]) -> Grid {
             Panel {
                 title: "(a) following the free surface".into(),
                 x_label: "Γ".into(),
-                y_label: MTR.into(),
+                y_label: MINUS_TR_SIGMA.into(),
                 series: series(follow),
             },
             Panel {
                 title: "(b) flat: below the mean surface height".into(),
                 x_label: "Γ".into(),
-                y_label: MTR.into(),
+                y_label: MINUS_TR_SIGMA.into(),
                 series: series(flat),
             },
         ],

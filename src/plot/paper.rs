@@ -2,13 +2,14 @@
 //! the thin layer; Figs. 5–7: the fluctuation layer), and the ε readings of Eq. 2 against Eq. 1.
 
 use super::figures::{
-    DPHI, DPHI_NA, DTR, DTR_NA, EPS1, GAMMA, MTR, PHI, Systems, fmt_dim, itself, letter, neg, pt, pt_at, same,
+    DPHI, DPHI_NA, DTR, DTR_NA, EPS_MEASURED, GAMMA, MINUS_TR_SIGMA, PHI, Systems, fmt_dim, itself, letter,
+    neg, pt, pt_at, same,
 };
 use super::render::{Grid, Panel, Pt, Series};
 use crate::ensemble::rows::{EnsembleRow, Stat};
 
-const EPS2_H: &str = "ε = 1 + (Aω)²/(2gh)";
-const EPS2_ZCM: &str = "ε = 1 + (Aω)²/(2g z_cm)";
+const EPS_EQ2_H: &str = "ε = 1 + (Aω)²/(2gh)";
+const EPS_EQ2_ZCM: &str = "ε = 1 + (Aω)²/(2g z_cm)";
 
 /// "layer D10_T15_M2: 10 d below the surface, 15 d thick" for a figure's title.
 pub(crate) fn layer_title(what: &str, layer: &str) -> String {
@@ -128,14 +129,14 @@ pub(crate) fn fig5(sys: &Systems, fluct: &[EnsembleRow], layer: &str) -> Grid {
     }
     panels.push(Panel {
         title: format!("{} ΔTr Σ vs −Tr Σ, all systems", next()),
-        x_label: MTR.into(),
+        x_label: MINUS_TR_SIGMA.into(),
         y_label: DTR.into(),
         series: sys.series(fluct, itself, |r| pt(neg(r.tr), r.dtr), |_, _| true),
     });
     for g in &gs {
         panels.push(Panel {
             title: format!("{} ΔTr Σ √N_a vs −Tr Σ, {}", next(), group_name(g)),
-            x_label: MTR.into(),
+            x_label: MINUS_TR_SIGMA.into(),
             y_label: DTR_NA.into(),
             series: sys.series(
                 fluct,
@@ -154,7 +155,7 @@ pub(crate) fn fig6(sys: &Systems, fluct: &[EnsembleRow], layer: &str) -> Grid {
     let mut panels = vec![Panel {
         title: "(a) −Tr Σ vs φ, all systems".into(),
         x_label: PHI.into(),
-        y_label: MTR.into(),
+        y_label: MINUS_TR_SIGMA.into(),
         series: sys.series(fluct, itself, |r| pt(r.phi, neg(r.tr)), |_, _| true),
     }];
     for (i, h) in sys.distinct(|s| s.1).into_iter().enumerate() {
@@ -164,7 +165,7 @@ pub(crate) fn fig6(sys: &Systems, fluct: &[EnsembleRow], layer: &str) -> Grid {
         panels.push(Panel {
             title: format!("{} −Tr Σ vs φ, h = {}", letter(i + 1), fmt_dim(h)),
             x_label: PHI.into(),
-            y_label: MTR.into(),
+            y_label: MINUS_TR_SIGMA.into(),
             series: sys.series(fluct, itself, |r| pt(r.phi, neg(r.tr)), |_, hh| same(hh, h)),
         });
     }
@@ -180,7 +181,7 @@ pub(crate) fn fig7(sys: &Systems, fluct: &[EnsembleRow], layer: &str) -> Grid {
         vec![
             Panel {
                 title: "(a) φ vs −Tr Σ".into(),
-                x_label: MTR.into(),
+                x_label: MINUS_TR_SIGMA.into(),
                 y_label: PHI.into(),
                 series: sys.series(fluct, itself, |r| pt(neg(r.tr), r.phi), all),
             },
@@ -192,7 +193,7 @@ pub(crate) fn fig7(sys: &Systems, fluct: &[EnsembleRow], layer: &str) -> Grid {
             },
             Panel {
                 title: "(c) ΔTr Σ √N_a vs −Tr Σ".into(),
-                x_label: MTR.into(),
+                x_label: MINUS_TR_SIGMA.into(),
                 y_label: DTR_NA.into(),
                 series: sys.series(fluct, itself, |r| pt(neg(r.tr), r.dtr_sqrt_na), all),
             },
@@ -223,30 +224,39 @@ pub(crate) fn fig8(sys: &Systems, means: &[EnsembleRow], width: f64, layer: &str
     };
     Grid::with_cols(
         vec![
-            p("(a) φ vs ε (Eq. 2, h₀ = h)", EPS2_H, PHI, &|r| {
+            p("(a) φ vs ε (Eq. 2, h₀ = h)", EPS_EQ2_H, PHI, &|r| {
                 pt_at(r.eps_eq2, r.phi)
             }),
-            p("(b) −Tr Σ vs ε (Eq. 2, h₀ = h)", EPS2_H, MTR, &|r| {
-                pt_at(r.eps_eq2, neg(r.tr))
-            }),
+            p(
+                "(b) −Tr Σ vs ε (Eq. 2, h₀ = h)",
+                EPS_EQ2_H,
+                MINUS_TR_SIGMA,
+                &|r| pt_at(r.eps_eq2, neg(r.tr)),
+            ),
             p("(c) inset of (a): φ vs Γ", GAMMA, PHI, &|r| {
                 pt_at(r.gamma, r.phi)
             }),
-            p("(d) inset of (b): −Tr Σ vs Γ", GAMMA, MTR, &|r| {
+            p("(d) inset of (b): −Tr Σ vs Γ", GAMMA, MINUS_TR_SIGMA, &|r| {
                 pt_at(r.gamma, neg(r.tr))
             }),
-            p("(e) φ vs ε (Eq. 2, h₀ = z_cm)", EPS2_ZCM, PHI, &|r| {
+            p("(e) φ vs ε (Eq. 2, h₀ = z_cm)", EPS_EQ2_ZCM, PHI, &|r| {
                 pt_at(r.eps_rest(), r.phi)
             }),
-            p("(f) −Tr Σ vs ε (Eq. 2, h₀ = z_cm)", EPS2_ZCM, MTR, &|r| {
-                pt_at(r.eps_rest(), neg(r.tr))
-            }),
-            p("(g) φ vs measured ε (Eq. 1)", EPS1, PHI, &|r| {
+            p(
+                "(f) −Tr Σ vs ε (Eq. 2, h₀ = z_cm)",
+                EPS_EQ2_ZCM,
+                MINUS_TR_SIGMA,
+                &|r| pt_at(r.eps_rest(), neg(r.tr)),
+            ),
+            p("(g) φ vs measured ε (Eq. 1)", EPS_MEASURED, PHI, &|r| {
                 pt(r.eps_measured, r.phi)
             }),
-            p("(h) −Tr Σ vs measured ε (Eq. 1)", EPS1, MTR, &|r| {
-                pt(r.eps_measured, neg(r.tr))
-            }),
+            p(
+                "(h) −Tr Σ vs measured ε (Eq. 1)",
+                EPS_MEASURED,
+                MINUS_TR_SIGMA,
+                &|r| pt(r.eps_measured, neg(r.tr)),
+            ),
         ],
         2,
     )
@@ -285,14 +295,14 @@ pub(crate) fn eps_readings(sys: &Systems, means: &[EnsembleRow]) -> Grid {
         vec![
             Panel {
                 title: "(a) against Eq. 2 with h₀ = h".into(),
-                x_label: EPS2_H.into(),
-                y_label: EPS1.into(),
+                x_label: EPS_EQ2_H.into(),
+                y_label: EPS_MEASURED.into(),
                 series: a,
             },
             Panel {
                 title: "(b) against Eq. 2 with h₀ = z_cm at rest".into(),
-                x_label: EPS2_ZCM.into(),
-                y_label: EPS1.into(),
+                x_label: EPS_EQ2_ZCM.into(),
+                y_label: EPS_MEASURED.into(),
                 series: b,
             },
         ],

@@ -2,7 +2,7 @@
 //! and reused only when the settings match and its first tap, run again, reproduces the kept state.
 
 use super::measure::{Sample, paired};
-use super::observe::Obs;
+use super::observe::LayerObservables;
 use super::settings::LeversParams;
 use crate::error::{Error, Result};
 use crate::run::config::TapConfig;
@@ -47,7 +47,7 @@ impl CachedSample {
 
     fn sample(&self) -> Sample {
         Sample {
-            obs: Obs {
+            obs: LayerObservables {
                 phi: f64::from_bits(self.phi),
                 trace: f64::from_bits(self.trace),
                 zcm: f64::from_bits(self.zcm),

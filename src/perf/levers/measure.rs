@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 
 use super::cache::{cached_chain, cached_reference, chain_key};
-use super::observe::{Obs, observe};
+use super::observe::{LayerObservables, layer_observables};
 use super::settings::{ChainVariant, LeversParams};
 use crate::error::{Error, Result};
 use crate::perf::cputime;
@@ -17,7 +17,7 @@ use crate::sim::{Engine, Params};
 #[derive(Debug, Clone, Copy)]
 pub struct Sample {
     /// Observables at rest.
-    pub obs: Obs,
+    pub obs: LayerObservables,
     /// Steps of the settle.
     pub settle_steps: u64,
     /// CPU seconds of the cycle plus this settle (cost of one static configuration).
@@ -110,7 +110,7 @@ pub(super) fn paired(
                 let mut row = Vec::new();
                 for (e, steps, reached, cpu) in &settled {
                     row.push(Sample {
-                        obs: observe(e, &p.layer)?,
+                        obs: layer_observables(e, &p.layer)?,
                         settle_steps: *steps,
                         cpu: cycle_cpu + cpu,
                         reached: *reached,
@@ -188,7 +188,7 @@ fn chain(
             }
             if t >= p.warmup {
                 taps.push(Sample {
-                    obs: observe(&engine, &p.layer)?,
+                    obs: layer_observables(&engine, &p.layer)?,
                     settle_steps: steps,
                     cpu,
                     reached,

@@ -19,7 +19,7 @@ mod settings;
 mod stats;
 
 pub use measure::{Measured, Sample, SeedRun, measure};
-pub use observe::{Obs, observe, stress_contact};
+pub use observe::{LayerObservables, layer_observables, stress_contact};
 pub use report::report;
 pub use settings::{
     ChainVariant, LeversParams, SettleVariant, default_chains, default_settles, paper_settle_model,

@@ -11,7 +11,7 @@ use crate::sim::Engine;
 /// The layer observables of one static configuration (paper Sec. III C), computed in process with the
 /// same functions as the stages.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Obs {
+pub struct LayerObservables {
     /// φ_conf: mean Voronoi φ_local over the layer.
     pub phi: f64,
     /// Layer mean of Tr Σ = Σxx + Σzz (negative under compression).
@@ -23,7 +23,7 @@ pub struct Obs {
 }
 
 /// φ_conf, Tr Σ and z_cm of the engine's current state, for the layer `layer` below the default surface.
-pub fn observe(engine: &Engine, layer: &LayerParams) -> Result<Obs> {
+pub fn layer_observables(engine: &Engine, layer: &LayerParams) -> Result<LayerObservables> {
     let width = engine.params().width;
     let kin = engine.kinematics();
     let xs: Vec<f64> = kin.iter().map(|k| k.x.x).collect();
@@ -53,7 +53,7 @@ pub fn observe(engine: &Engine, layer: &LayerParams) -> Result<Obs> {
             layer.depth, layer.thickness
         )));
     }
-    Ok(Obs {
+    Ok(LayerObservables {
         phi: phi / n_a as f64,
         trace: trace / n_a as f64,
         zcm: engine.center_of_mass_z(),

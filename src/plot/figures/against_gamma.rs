@@ -1,7 +1,7 @@
 //! Figs. 3 and 4: φ and −Tr Σ against Γ, for all systems and then per h and per L.
 
 use super::systems::{Systems, fmt_dim, itself, letter, neg, pt_at, same};
-use super::{GAMMA, MTR, PHI};
+use super::{GAMMA, MINUS_TR_SIGMA, PHI};
 use crate::ensemble::rows::EnsembleRow;
 use crate::plot::render::{Grid, Panel, Pt};
 
@@ -60,7 +60,7 @@ pub(super) fn fig3(sys: &Systems, rows: &[EnsembleRow]) -> Grid {
 
 /// Fig. 4: −Tr Σ vs Γ.
 pub(super) fn fig4(sys: &Systems, rows: &[EnsembleRow]) -> Grid {
-    Grid::auto(by_system_panels(sys, rows, GAMMA, MTR, |r| {
+    Grid::auto(by_system_panels(sys, rows, GAMMA, MINUS_TR_SIGMA, |r| {
         pt_at(r.gamma, neg(r.tr))
     }))
 }

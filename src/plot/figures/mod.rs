@@ -25,15 +25,15 @@ pub(crate) use systems::{Systems, fmt_dim, itself, letter, neg, pt, pt_at, same}
 /// Axis descriptions, in reduced units (d, m, g).
 pub(crate) const GAMMA: &str = "Γ";
 pub(crate) const PHI: &str = "φ";
-pub(crate) const MTR: &str = "−Tr Σ (m g d)";
+pub(crate) const MINUS_TR_SIGMA: &str = "−Tr Σ (m g d)";
 pub(crate) const DPHI: &str = "Δφ";
 pub(crate) const DPHI_NA: &str = "Δφ √N_a";
 pub(crate) const DTR: &str = "ΔTr Σ (m g d)";
 pub(crate) const DTR_NA: &str = "ΔTr Σ √N_a (m g d)";
-pub(crate) const EPS1: &str = "measured ε = h_max/h_0";
+pub(crate) const EPS_MEASURED: &str = "measured ε = h_max/h_0";
 /// ε of Eq. 2 with h₀ = h, as the paper reads it.
 #[cfg(test)]
-const EPS2: &str = "ε = 1 + (Aω)²/(2gh)";
+const EPS_EQ2: &str = "ε = 1 + (Aω)²/(2gh)";
 
 /// The layers the figures are drawn from, and the width of Fig. 8.
 #[derive(Debug, Clone, Copy)]

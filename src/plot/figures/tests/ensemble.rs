@@ -105,12 +105,12 @@ fn blank_png_len(dir: &Path, size: (u32, u32)) -> u64 {
 fn axis_label(name: &str) -> &'static str {
     match name {
         "fig3_phi_gamma" => GAMMA,
-        "fig4_tr_gamma" => MTR,
+        "fig4_tr_gamma" => MINUS_TR_SIGMA,
         "fig5_fluctuations" => DPHI_NA,
         "fig6_tr_phi" | "fig7_phase" => PHI,
-        "fig8_epsilon" => EPS2,
+        "fig8_epsilon" => EPS_EQ2,
         "fig1_systems" => "h (d)",
-        "fig8_epsilon_readings" => EPS1,
+        "fig8_epsilon_readings" => EPS_MEASURED,
         _ => unreachable!(),
     }
 }
@@ -273,7 +273,7 @@ fn ensemble_figures_write_every_file_with_labels_and_sizes() {
     assert!(svg("fig5_fluctuations").contains(DPHI_NA));
     assert!(svg("fig7_phase").contains(DTR_NA));
     let fig8 = svg("fig8_epsilon");
-    assert!(fig8.contains(EPS2) && fig8.contains(EPS1) && fig8.contains(GAMMA));
+    assert!(fig8.contains(EPS_EQ2) && fig8.contains(EPS_MEASURED) && fig8.contains(GAMMA));
     // −Tr Σ is plotted: tick labels are positive (Tr Σ ∈ [−23.5, −9.5] here), none negative.
     let fig6 = svg("fig6_tr_phi");
     let ticks: Vec<f64> = svg_texts(&fig6).iter().filter_map(|t| t.parse().ok()).collect();
