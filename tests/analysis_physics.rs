@@ -85,7 +85,7 @@ fn papers_layer_of_a_seeded_column_has_its_measured_n_a_and_phi_conf() {
     let zs: Vec<f64> = e.kinematics().iter().map(|k| k.x.z).collect();
     let profile = surface(&xs, &zs, 27.3, &SurfaceParams::default()).unwrap();
     let d = depths(&profile, &xs, &zs);
-    let members = layer_members(&xs, &d, 27.3, &LayerParams::default()).unwrap();
+    let members = layer_members(&xs, &zs, &d, 27.3, &LayerParams::default()).unwrap();
     let ids: Vec<u32> = (0..xs.len() as u32).collect();
     let points: Vec<[f64; 2]> = xs.iter().zip(&zs).map(|(&x, &z)| [x, z]).collect();
     let areas = cell_areas(&ids, &points).unwrap();

@@ -108,18 +108,27 @@ pub fn flat_depths(profile_z: &[f64], zs: &[f64]) -> Vec<f64> {
     zs.iter().map(|z| mean - z).collect()
 }
 
-/// For each grain, whether it belongs to the layer, given its centre abscissa `xs[i]`, its depth below
-/// the free surface `depths[i]` and the cell width `width`.
+/// For each grain, whether it belongs to the layer, given its centre abscissa `xs[i]`, height `zs[i]`, its
+/// depth below the free surface `depths[i]` and the cell width `width`: depth within the layer, at least
+/// `wall_margin` from the side walls and at least `base_margin` above the base.
 ///
 /// Errors: mismatched lengths, a non-finite x or depth (naming the grain index), `width` ≤ 0, an invalid
 /// parameter, or a wall margin that leaves no room (2 wall_margin > width), each naming the culprit.
-pub fn layer_members(xs: &[f64], depths: &[f64], width: f64, p: &LayerParams) -> Result<Vec<bool>> {
+pub fn layer_members(
+    xs: &[f64],
+    zs: &[f64],
+    depths: &[f64],
+    width: f64,
+    p: &LayerParams,
+) -> Result<Vec<bool>> {
     p.validate()?;
-    check_input(xs, depths, width, p)?;
+    check_input(xs, zs, depths, width, p)?;
     let (top, bottom) = (p.depth, p.depth + p.thickness);
     let (left, right) = (p.wall_margin, width - p.wall_margin);
-    let inside = |x: f64, d: f64| (top..=bottom).contains(&d) && (left..=right).contains(&x);
-    Ok(xs.iter().zip(depths).map(|(&x, &d)| inside(x, d)).collect())
+    let inside = |x: f64, z: f64, d: f64| {
+        (top..=bottom).contains(&d) && (left..=right).contains(&x) && z >= p.base_margin
+    };
+    Ok((0..xs.len()).map(|i| inside(xs[i], zs[i], depths[i])).collect())
 }
 
 fn invalid(name: impl Into<String>, value: impl ToString, allowed: &str) -> Error {
@@ -138,7 +147,7 @@ fn check(name: &str, value: f64, ok: bool, allowed: &str) -> Result<()> {
     }
 }
 
-fn check_input(xs: &[f64], depths: &[f64], width: f64, p: &LayerParams) -> Result<()> {
+fn check_input(xs: &[f64], zs: &[f64], depths: &[f64], width: f64, p: &LayerParams) -> Result<()> {
     check("width", width, width > 0.0, "a finite number > 0")?;
     let m = p.wall_margin;
     check(
@@ -147,12 +156,13 @@ fn check_input(xs: &[f64], depths: &[f64], width: f64, p: &LayerParams) -> Resul
         2.0 * m <= width,
         &format!("at most width / 2 = {}", width / 2.0),
     )?;
-    if xs.len() != depths.len() {
-        let value = format!("{} x and {} depths", xs.len(), depths.len());
-        return Err(invalid("grains", value, "as many depths as x coordinates"));
+    if xs.len() != depths.len() || xs.len() != zs.len() {
+        let value = format!("{} x, {} z and {} depths", xs.len(), zs.len(), depths.len());
+        return Err(invalid("grains", value, "as many z and depths as x coordinates"));
     }
-    for (i, (&x, &d)) in xs.iter().zip(depths).enumerate() {
+    for (i, ((&x, &z), &d)) in xs.iter().zip(zs).zip(depths).enumerate() {
         check(&format!("x[{i}]"), x, true, "a finite number")?;
+        check(&format!("z[{i}]"), z, true, "a finite number")?;
         check(&format!("depth[{i}]"), d, true, "a finite number")?;
     }
     Ok(())
@@ -177,7 +187,7 @@ mod tests {
         // One column of grains at x = 5, depths 0, 0.5, ..., 20 (41 grains).
         let depths: Vec<f64> = (0..=40).map(|k| 0.5 * k as f64).collect();
         let xs = vec![5.0; depths.len()];
-        let m = layer_members(&xs, &depths, 10.0, &LayerParams::default()).unwrap();
+        let m = layer_members(&xs, &vec![20.0; xs.len()], &depths, 10.0, &LayerParams::default()).unwrap();
         // 10, 10.5, ..., 13: seven grains, both 10 and 13 included.
         assert_eq!(count(&m), 7);
         assert!(m[20] && m[26] && !m[19] && !m[27]);
@@ -188,7 +198,7 @@ mod tests {
         // One row at depth 11, x = 0.5, 1.0, ..., 19.5 in a cell of width 20.
         let xs: Vec<f64> = (1..40).map(|k| 0.5 * k as f64).collect();
         let depths = vec![11.0; xs.len()];
-        let m = layer_members(&xs, &depths, 20.0, &LayerParams::default()).unwrap();
+        let m = layer_members(&xs, &vec![20.0; xs.len()], &depths, 20.0, &LayerParams::default()).unwrap();
         // x in [2, 18]: 2.0, 2.5, ..., 18.0, 33 grains.
         assert_eq!(count(&m), 33);
         let first = xs.iter().position(|&x| x == 2.0).unwrap();
@@ -200,19 +210,21 @@ mod tests {
     fn both_conditions_are_required() {
         let xs = [1.0, 5.0, 5.0, 9.5, 5.0];
         let depths = [11.0, 11.0, 9.9, 12.0, 13.1];
-        let m = layer_members(&xs, &depths, 10.0, &LayerParams::default()).unwrap();
+        let m = layer_members(&xs, &vec![20.0; xs.len()], &depths, 10.0, &LayerParams::default()).unwrap();
         assert_eq!(m, vec![false, true, false, false, false]);
         let thick = LayerParams {
             thickness: 15.0,
             wall_margin: 0.0,
             ..LayerParams::default()
         };
-        let m = layer_members(&xs, &depths, 10.0, &thick).unwrap();
+        let m = layer_members(&xs, &vec![20.0; xs.len()], &depths, 10.0, &thick).unwrap();
         assert_eq!(m, vec![true, true, false, true, true]);
     }
 
     fn err_text(xs: &[f64], depths: &[f64], width: f64, p: LayerParams) -> String {
-        layer_members(xs, depths, width, &p).unwrap_err().to_string()
+        layer_members(xs, &vec![20.0; xs.len()], depths, width, &p)
+            .unwrap_err()
+            .to_string()
     }
 
     #[test]
@@ -236,7 +248,26 @@ mod tests {
         ] {
             assert!(err_text(&[1.0], &[1.0], 10.0, q).contains(name), "{name}");
         }
-        assert!(layer_members(&[], &[], 10.0, &p).unwrap().is_empty());
+        assert!(layer_members(&[], &[], &[], 10.0, &p).unwrap().is_empty());
+    }
+
+    #[test]
+    fn base_margin_keeps_layer_grains_off_the_base() {
+        // Five grains in the depth window, at heights 0.5 … 2.5: a margin of 1.5 keeps the three at
+        // z ≥ 1.5, and the boundary grain is in.
+        let xs = [5.0; 5];
+        let zs = [0.5, 1.0, 1.5, 2.0, 2.5];
+        let depths = [11.0; 5];
+        let p = LayerParams {
+            base_margin: 1.5,
+            ..LayerParams::default()
+        };
+        let m = layer_members(&xs, &zs, &depths, 10.0, &p).unwrap();
+        assert_eq!(m, vec![false, false, true, true, true]);
+        let err = layer_members(&xs, &zs[..4], &depths, 10.0, &p)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("5 x, 4 z and 5 depths"), "{err}");
     }
 
     #[test]

@@ -136,12 +136,9 @@ pub fn layer_stage(
             }
             None => local,
         };
-        let m = layer_members(c.x, d, width, p).map_err(|e| configs.error(&format!("tap {}: {e}", c.tap)))?;
-        for (g, _) in m
-            .iter()
-            .enumerate()
-            .filter(|(g, m)| **m && c.z[*g] >= p.base_margin)
-        {
+        let m = layer_members(c.x, c.z, d, width, p)
+            .map_err(|e| configs.error(&format!("tap {}: {e}", c.tap)))?;
+        for (g, _) in m.iter().enumerate().filter(|(_, m)| **m) {
             tap.push(c.tap);
             grain.push(g as u32);
         }

@@ -29,7 +29,7 @@ pub fn layer_observables(engine: &Engine, layer: &LayerParams) -> Result<LayerOb
     let xs: Vec<f64> = kin.iter().map(|k| k.x.x).collect();
     let zs: Vec<f64> = kin.iter().map(|k| k.x.z).collect();
     let profile = surface(&xs, &zs, width, &SurfaceParams::default())?;
-    let members = layer_members(&xs, &depths(&profile, &xs, &zs), width, layer)?;
+    let members = layer_members(&xs, &zs, &depths(&profile, &xs, &zs), width, layer)?;
     let ids: Vec<u32> = (0..kin.len() as u32).collect();
     let points: Vec<[f64; 2]> = xs.iter().zip(&zs).map(|(&x, &z)| [x, z]).collect();
     let areas = cell_areas(&ids, &points)?;
