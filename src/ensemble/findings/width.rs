@@ -4,30 +4,33 @@
 use super::stats::{ALPHA, Chi2, mean_se, welch_dof};
 use super::{Detail, Finding, Q, System, Verdict, group_by, num};
 
+/// The difference of `q` between two systems at each ramp position with the same Γ: (a − b, its
+/// standard error, Welch's degrees of freedom).
+fn common_gamma_differences(a: &System, b: &System, q: Q) -> Vec<(f64, f64, f64)> {
+    (0..a.gammas.len())
+        .filter_map(|k| {
+            let j = b.gammas.iter().position(|&g| g == a.gammas[k])?;
+            let (ma, sa) = a.stat(q, k, &a.all());
+            let (mb, sb) = b.stat(q, j, &b.all());
+            Some((
+                ma - mb,
+                (sa * sa + sb * sb).sqrt(),
+                welch_dof(sa, a.r(), sb, b.r()),
+            ))
+        })
+        .collect()
+}
+
 /// χ² of the difference of `q` between two systems over the ramp positions with the same Γ.
 fn pair_chi2(a: &System, b: &System, q: Q) -> Chi2 {
-    let terms = (0..a.gammas.len()).filter_map(|k| {
-        let j = b.gammas.iter().position(|&g| g == a.gammas[k])?;
-        let (ma, sa) = a.stat(q, k, &a.all());
-        let (mb, sb) = b.stat(q, j, &b.all());
-        Some((
-            ma - mb,
-            (sa * sa + sb * sb).sqrt(),
-            welch_dof(sa, a.r(), sb, b.r()),
-        ))
-    });
-    Chi2::of_t(terms)
+    Chi2::of_t(common_gamma_differences(a, b, q))
 }
 
 /// The smallest difference the pair resolves at two standard errors, as the mean over Γ of 2 σ_diff.
 fn resolution(a: &System, b: &System, q: Q) -> f64 {
-    let v: Vec<f64> = (0..a.gammas.len())
-        .filter_map(|k| {
-            let j = b.gammas.iter().position(|&g| g == a.gammas[k])?;
-            let sa = a.stat(q, k, &a.all()).1;
-            let sb = b.stat(q, j, &b.all()).1;
-            Some(2.0 * (sa * sa + sb * sb).sqrt())
-        })
+    let v: Vec<f64> = common_gamma_differences(a, b, q)
+        .iter()
+        .map(|&(_, sigma, _)| 2.0 * sigma)
         .collect();
     mean_se(&v).0
 }
