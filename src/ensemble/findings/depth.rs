@@ -9,7 +9,7 @@ use crate::io::run_dir::hive_keys;
 use crate::io::schema::{self, run_col, stage_col};
 use crate::io::table::Table;
 
-use super::stats::{mean_se, realizations_needed};
+use super::stats::{ALPHA, chi2_sf, fmt_p, mean_se, realizations_needed};
 use super::{Detail, Finding, Verdict, num, pm};
 
 /// Depth bins of one run: (mean −Tr Σ, mean −Σzz, grains) per bin of 1 d.
@@ -248,24 +248,7 @@ pub fn f6_pressure(profiles: &[DepthProfile]) -> Vec<Finding> {
             pm(ratio.0, ratio.1),
         ]);
     }
-    // Linear at 10 d: the deep slope within 10 % of the near-surface one, at two standard errors.
-    let inside = ratios
-        .iter()
-        .all(|((m, se), _)| m - 2.0 * se >= 0.9 && m + 2.0 * se <= 1.1);
-    let outside = ratios
-        .iter()
-        .any(|((m, se), _)| m + 2.0 * se < 0.9 || m - 2.0 * se > 1.1);
-    let verdict = if inside {
-        Verdict::Reproduced
-    } else if outside {
-        Verdict::NotReproduced
-    } else {
-        let ((m, se), r) = ratios[0];
-        Verdict::NotResolved(format!(
-            "the slope ratio's error reaches past ±10 %; about {} realizations would bound it",
-            realizations_needed((1.0 - m).abs().max(0.05) / se, r)
-        ))
-    };
+    let (verdict, pooled) = f6_verdict(&ratios);
     vec![Finding {
         id: "F6",
         section: "III D",
@@ -275,6 +258,7 @@ pub fn f6_pressure(profiles: &[DepthProfile]) -> Vec<Finding> {
             .iter()
             .zip(&usable)
             .map(|(((m, se), _), p)| format!("{} (L = {}, h = {})", pm(*m, *se), p.width, p.height))
+            .chain(pooled.map(|(m, se, p)| format!("pooled {} (systems agree, p = {})", pm(m, se), fmt_p(p))))
             .collect::<Vec<_>>()
             .join("; "),
         verdict,
@@ -284,7 +268,94 @@ pub fn f6_pressure(profiles: &[DepthProfile]) -> Vec<Finding> {
             "Per grain, Σzz ≈ −(weight above per unit length) × (area per grain) = −m g × depth when the bed carries \
              its whole weight, so a −Σzz slope below 1 is the share of the weight the side walls take (Janssen)."
                 .into(),
-            "Reproduced when the deep slope is within 10 % of the near-surface slope at two standard errors.".into(),
+            "Reproduced when the deep slope is within 10 % of the near-surface slope at two standard errors, in \
+             every system or, when the systems agree with one ratio (χ² of their ratios about the weighted mean, \
+             p ≥ 0.05), in their inverse-variance weighted mean."
+                .into(),
         ],
     }]
+}
+
+/// The verdict of F6 from each system's slope ratio ((mean, standard error), realizations), and the
+/// pooled ratio (weighted mean, its standard error, the p-value of the systems' agreement) when the
+/// systems agree with one ratio and none decides alone.
+pub fn f6_verdict(ratios: &[((f64, f64), usize)]) -> (Verdict, Option<(f64, f64, f64)>) {
+    let within = |m: f64, se: f64| m - 2.0 * se >= 0.9 && m + 2.0 * se <= 1.1;
+    let beyond = |m: f64, se: f64| m + 2.0 * se < 0.9 || m - 2.0 * se > 1.1;
+    if ratios.iter().all(|&((m, se), _)| within(m, se)) {
+        return (Verdict::Reproduced, None);
+    }
+    if ratios.iter().any(|&((m, se), _)| beyond(m, se)) {
+        return (Verdict::NotReproduced, None);
+    }
+    // Inverse-variance weighted mean over the systems, and the χ² of the systems about it (k − 1 dof).
+    let weights: Vec<f64> = ratios.iter().map(|&((_, se), _)| 1.0 / (se * se)).collect();
+    let total: f64 = weights.iter().sum();
+    let mean = ratios
+        .iter()
+        .zip(&weights)
+        .map(|(&((m, _), _), w)| w * m)
+        .sum::<f64>()
+        / total;
+    let se = total.sqrt().recip();
+    let chi2: f64 = ratios
+        .iter()
+        .zip(&weights)
+        .map(|(&((m, _), _), w)| w * (m - mean).powi(2))
+        .sum();
+    let agree = if ratios.len() > 1 {
+        chi2_sf(chi2, ratios.len() - 1)
+    } else {
+        0.0
+    };
+    if ratios.len() > 1 && mean.is_finite() && se.is_finite() && agree >= ALPHA {
+        if within(mean, se) {
+            return (Verdict::Reproduced, Some((mean, se, agree)));
+        }
+        if beyond(mean, se) {
+            return (Verdict::NotReproduced, Some((mean, se, agree)));
+        }
+    }
+    let ((m, se1), r) = ratios[0];
+    (
+        Verdict::NotResolved(format!(
+            "the slope ratio's error reaches past ±10 %; about {} realizations would bound it",
+            realizations_needed((1.0 - m).abs().max(0.05) / se1, r)
+        )),
+        None,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn f6_pools_systems_that_agree_and_no_others() {
+        // The findings campaign's four slope ratios: none bounded alone, consistent with one ratio.
+        let measured = [
+            ((0.97, 0.06), 8),
+            ((1.07, 0.06), 5),
+            ((1.09, 0.09), 4),
+            ((0.99, 0.05), 8),
+        ];
+        let (verdict, pooled) = f6_verdict(&measured);
+        let (m, se, p) = pooled.expect("pooled");
+        // Weights 1/se²: 277.8, 277.8, 123.5, 400 → mean 1.01689, se = 1/√1079 = 0.03044.
+        assert!((m - 1.016888).abs() < 1e-5, "{m}");
+        assert!((se - 0.030443).abs() < 1e-5, "{se}");
+        // χ² = 2.343 on 3 dof: p = erfc(√(χ²/2)) + √(2χ²/π) e^(−χ²/2).
+        assert!((p - 0.504262).abs() < 1e-4, "{p}");
+        assert_eq!(verdict, Verdict::Reproduced);
+        // Each bounded alone: no pooling needed.
+        let tight = [((1.0, 0.02), 8), ((1.02, 0.03), 8)];
+        assert_eq!(f6_verdict(&tight), (Verdict::Reproduced, None));
+        // One system outside ±10 % at two standard errors.
+        let off = [((1.3, 0.05), 8), ((1.0, 0.08), 8)];
+        assert_eq!(f6_verdict(&off), (Verdict::NotReproduced, None));
+        // Straddling and mutually inconsistent (χ² = 16 on 1 dof): not pooled, not resolved.
+        let split = [((0.9, 0.05), 8), ((1.1, 0.05), 8)];
+        let (v, pooled) = f6_verdict(&split);
+        assert!(matches!(v, Verdict::NotResolved(_)) && pooled.is_none(), "{v:?}");
+    }
 }
