@@ -6,6 +6,7 @@ pub mod analysis;
 pub mod cli;
 pub mod ensemble;
 pub mod error;
+pub mod interop;
 pub mod io;
 pub mod perf;
 pub mod plot;

@@ -1,15 +1,18 @@
 //! Command-line interface: one clap subcommand per stage; each handler parses its flags, calls the
 //! library and reports. One file per group of commands: simulate (simulate, campaign), stages (the
-//! per-run analysis stages), statistics (ensemble, plot), report, perf (the benchmarks).
+//! per-run analysis stages), statistics (ensemble, plot), report, perf (the benchmarks), interop (import,
+//! export, info).
 
 use clap::{Parser, Subcommand};
 
+mod interop;
 mod perf;
 mod report;
 mod simulate;
 mod stages;
 mod statistics;
 
+pub use interop::{ExportCmd, ImportCmd, InfoArgs};
 pub use perf::{BenchArgs, BenchChainArgs, BenchLammpsArgs, LeversArgs};
 pub use report::ReportArgs;
 pub use simulate::{CampaignArgs, SimulateArgs};
@@ -63,6 +66,14 @@ pub enum Command {
     /// The paper's findings measured on a campaign, each with its error and a verdict: report.md and a
     /// self-contained report.html (figures embedded) next to the figures.
     Report(ReportArgs),
+    /// Runs made elsewhere into run directories of the data contract (LAMMPS, LIGGGHTS dumps).
+    #[command(subcommand)]
+    Import(ImportCmd),
+    /// Configurations for other tools: extended XYZ (OVITO, ASE), LAMMPS data files.
+    #[command(subcommand)]
+    Export(ExportCmd),
+    /// What a run directory or campaign tree holds: systems, realizations, taps, flags, stages, sizes.
+    Info(InfoArgs),
 }
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -85,5 +96,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Ensemble(a) => statistics::stage_ensemble(&a),
         Command::Plot(a) => statistics::stage_plot(&a),
         Command::Report(a) => report::run(&a),
+        Command::Import(a) => interop::run_import(&a),
+        Command::Export(a) => interop::run_export(&a),
+        Command::Info(a) => interop::run_info(&a),
     }
 }
