@@ -22,13 +22,16 @@ pub enum Field {
     Tangential(usize),
     /// Total force on atom 1 (LIGGGHTS `force`), split by the positions, component 0–2.
     Total(usize),
-    /// Anything else (`dist`, positions, torques, history, …): not read.
+    /// Distance of the two centres (LAMMPS `pair/local dist`): checked against the positions, which
+    /// catches columns of two computes out of step.
+    Dist,
+    /// Anything else (positions, torques, history, …): not read.
     Skip,
 }
 
 /// The column layout of the reference LAMMPS output: `dump local … c_pl[1] c_pl[2] c_pf[1] … c_pf[7]` with
 /// `compute pl all property/local patom1 patom2` and `compute pf all pair/local dist fx fy fz p1 p2 p3`.
-pub const LAMMPS_LAYOUT: &str = "id1,id2,_,fnx,fny,fnz,ftx,fty,ftz";
+pub const LAMMPS_LAYOUT: &str = "id1,id2,dist,fnx,fny,fnz,ftx,fty,ftz";
 /// The column layout of LIGGGHTS `compute … pair/gran/local id force` (ids, periodic flag, force).
 pub const LIGGGHTS_LAYOUT: &str = "id1,id2,_,fx,fy,fz";
 
@@ -39,7 +42,7 @@ pub fn parse_layout(text: &str) -> Result<Vec<Field>> {
         name: "--contact-columns".into(),
         value: text.into(),
         allowed: format!(
-            "comma-separated id1, id2, fnx fny fnz [ftx fty ftz] or fx fy fz, `_` to skip ({why})"
+            "comma-separated id1, id2, [dist,] fnx fny fnz [ftx fty ftz] or fx fy fz, `_` to skip ({why})"
         ),
     };
     let fields: Vec<Field> = text
@@ -55,7 +58,8 @@ pub fn parse_layout(text: &str) -> Result<Vec<Field>> {
             Ok(match t {
                 "id1" => Field::Id1,
                 "id2" => Field::Id2,
-                "_" | "dist" | "skip" => Field::Skip,
+                "dist" => Field::Dist,
+                "_" | "skip" => Field::Skip,
                 _ => match (t.get(..2), t.get(2..).and_then(axis), t.get(..1), t.get(1..).and_then(axis)) {
                     (Some("fn"), Some(a), _, _) => Field::Normal(a),
                     (Some("ft"), Some(a), _, _) => Field::Tangential(a),
@@ -108,6 +112,7 @@ pub fn contacts_of(
     let c_n: Vec<Option<usize>> = (0..3).map(|a| col(Field::Normal(a))).collect();
     let c_t: Vec<Option<usize>> = (0..3).map(|a| col(Field::Tangential(a))).collect();
     let c_f: Vec<Option<usize>> = (0..3).map(|a| col(Field::Total(a))).collect();
+    let c_dist = col(Field::Dist);
     let mut seen = HashSet::new();
     let mut out = Vec::new();
     for row in 0..frame.rows() {
@@ -130,6 +135,16 @@ pub fn contacts_of(
         let (xa, xb) = (xyz[a as usize], xyz[b as usize]);
         let d = [xa[0] - xb[0], xa[1] - xb[1], xa[2] - xb[2]];
         let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        if let Some(c) = c_dist {
+            let dist = frame.get(row, c);
+            // Six significant digits (LAMMPS's default %g) still pass; a pair of other atoms does not.
+            if (dist - r).abs() > 1e-5 * (1.0 + r) {
+                return Err(frame.error(
+                    line,
+                    format!("dist {dist}, but the configuration puts these atoms {r} apart (columns of two computes out of step, or the wrong configuration)"),
+                ));
+            }
+        }
         let overlap = 1.0 - r;
         if !(overlap > 0.0 && r > 0.0) || !seen.insert((a.min(b), a.max(b))) {
             continue;

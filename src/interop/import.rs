@@ -92,8 +92,8 @@ struct Config {
     timestep: u64,
     ids: Vec<f64>,
     xyz: Vec<[f64; 3]>,
-    /// Mean translational and rotational KE per grain, when the dump has velocities.
-    ke: Option<(f64, f64)>,
+    /// Mean translational KE per grain, when the dump has velocities, and rotational, when it has ω too.
+    ke: Option<(f64, Option<f64>)>,
 }
 
 /// Reads and checks every input, then writes the run directory `opts.out` (or `TREE/L=…/h=…/realization=…`
@@ -215,13 +215,16 @@ fn config(e: &Entry, f: &Frame, axes: Axes) -> Result<Config> {
             let n = f.rows().max(1) as f64;
             let m = |r: usize| mass.map_or(1.0, |c| f.get(r, c));
             let tr: f64 = (0..f.rows()).map(|r| 0.5 * m(r) * [a, b, c].iter().map(|&k| f.get(r, k).powi(2)).sum::<f64>()).sum();
-            let rot: f64 = match w {
-                [Some(a), Some(b), Some(c)] => (0..f.rows())
-                    .map(|r| 0.5 * SPHERE_INERTIA * m(r) * [a, b, c].iter().map(|&k| f.get(r, k).powi(2)).sum::<f64>())
-                    .sum(),
-                _ => 0.0,
+            let rot: Option<f64> = match w {
+                [Some(a), Some(b), Some(c)] => Some(
+                    (0..f.rows())
+                        .map(|r| 0.5 * SPHERE_INERTIA * m(r) * [a, b, c].iter().map(|&k| f.get(r, k).powi(2)).sum::<f64>())
+                        .sum::<f64>()
+                        / n,
+                ),
+                _ => None,
             };
-            Some((tr / n, rot / n))
+            Some((tr / n, rot))
         }
         _ => None,
     };
@@ -334,7 +337,9 @@ fn tap_rows(configs: &[Config], opts: &ImportOptions, log: &HashMap<u64, LogTap>
             let amplitude = c.entry.amplitude.unwrap_or(if omega > 0.0 { g / (omega * omega) } else { 0.0 });
             let zcm = c.xyz.iter().map(|p| p[2]).sum::<f64>() / c.xyz.len().max(1) as f64;
             let l = log.get(&c.timestep).copied().unwrap_or_default();
-            let (ke_trans, ke_rot) = c.ke.unwrap_or((l.ke_trans.unwrap_or(0.0), l.ke_rot.unwrap_or(0.0)));
+            let ke_trans = c.ke.map(|k| k.0).or(l.ke_trans).unwrap_or(0.0);
+            let dump_rot = c.ke.and_then(|k| k.1);
+            let ke_rot = dump_rot.or(l.ke_rot).unwrap_or(0.0);
             let known = c.ke.is_some() || l.ke_trans.is_some();
             let row = TapRow {
                 tap: c.entry.tap,
@@ -347,8 +352,8 @@ fn tap_rows(configs: &[Config], opts: &ImportOptions, log: &HashMap<u64, LogTap>
                 settle_steps: l.settle_steps,
                 static_steps: l.static_steps,
                 reached_static: !known || ke_trans < opts.ke_threshold,
-                rotation_settled: match (c.ke, l.rotation_settled) {
-                    (Some((t, r)), _) => t + r < opts.ke_threshold,
+                rotation_settled: match (dump_rot, l.rotation_settled) {
+                    (Some(r), _) => ke_trans + r < opts.ke_threshold,
                     (None, Some(s)) => s,
                     (None, None) => !known || ke_trans + ke_rot < opts.ke_threshold,
                 },
@@ -373,7 +378,7 @@ pub fn hive_dir(tree: &Path, width: f64, n_grains: usize, realization: u32) -> P
 }
 
 /// What an import cannot know, and what tapas does instead; stored in run.toml and the provenance.
-fn unknowns(opts: &ImportOptions, with_log: bool, with_ke: bool) -> Vec<String> {
+fn unknowns(opts: &ImportOptions, with_log: bool, with_ke: bool, with_rot: bool) -> Vec<String> {
     let mut v = vec![
         "zcm_max: the flight's maximum is not in the dumps; stored equal to zcm_rest (eps_measured is then 1)".to_string(),
     ];
@@ -382,6 +387,8 @@ fn unknowns(opts: &ImportOptions, with_log: bool, with_ke: bool) -> Vec<String> 
     }
     if !with_ke && !with_log {
         v.push("ke_trans, ke_rot: no velocities in the dumps and no log; stored as 0, taps assumed static".into());
+    } else if !with_rot && !with_log {
+        v.push("ke_rot: no omegax omegay omegaz in the dumps and no log; stored as 0".into());
     }
     if opts.contacts.is_empty() {
         v.push("contacts: none given; contacts.parquet is empty and Σ is zero".into());
@@ -406,7 +413,8 @@ fn write_run(
 ) -> Result<Imported> {
     let n = configs[0].ids.len();
     let with_ke = configs.iter().all(|c| c.ke.is_some());
-    let unknown = unknowns(opts, with_log, with_ke);
+    let with_rot = configs.iter().all(|c| c.ke.is_some_and(|k| k.1.is_some()));
+    let unknown = unknowns(opts, with_log, with_ke, with_rot);
     let axis = |a: usize| ["x", "y", "z"][a];
     let mut import = toml::Table::new();
     import.insert("program".into(), opts.program.clone().into());
