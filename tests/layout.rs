@@ -1,11 +1,11 @@
 //! The data flows one way — sim → run → io → analysis → ensemble → plot, with cli and perf on top — so
-//! no module imports one above it. Read from the sources as text: a `crate::…` path into a module further
+//! no module imports one above it; interop (imports, exports, info) sits on io and never names sim or run. Read from the sources as text: a `crate::…` path into a module further
 //! up the flow fails here, naming the file and line.
 
 use std::path::Path;
 
 /// Each layer of the flow and the modules it must not name.
-const RULES: [(&str, &[&str]); 6] = [
+const RULES: [(&str, &[&str]); 7] = [
     (
         "sim",
         &["run", "io", "analysis", "ensemble", "plot", "cli", "perf"],
@@ -18,6 +18,8 @@ const RULES: [(&str, &[&str]); 6] = [
     ("analysis", &["sim", "run", "ensemble", "plot", "cli", "perf"]),
     ("ensemble", &["sim", "run", "plot", "cli", "perf"]),
     ("plot", &["sim", "run", "cli", "perf"]),
+    // Imports and exports replicate the data contract through io, never by calling the simulator.
+    ("interop", &["sim", "run", "plot", "cli", "perf"]),
 ];
 
 fn rust_files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
