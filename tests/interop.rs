@@ -23,7 +23,11 @@ fn tmpdir(name: &str) -> PathBuf {
 
 fn tapas(args: &[&str]) -> String {
     let o = Command::new(TAPAS).args(args).output().unwrap();
-    assert!(o.status.success(), "tapas {args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "tapas {args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
@@ -33,10 +37,15 @@ fn s(p: &Path) -> &str {
 
 /// The program on PATH, or None with the message saying the test is skipped.
 fn program(name: &str, package: &str) -> Option<PathBuf> {
-    let found = std::env::var_os("PATH")
-        .and_then(|p| std::env::split_paths(&p).map(|d| d.join(name)).find(|f| f.is_file()));
+    let found = std::env::var_os("PATH").and_then(|p| {
+        std::env::split_paths(&p)
+            .map(|d| d.join(name))
+            .find(|f| f.is_file())
+    });
     if found.is_none() {
-        eprintln!("SKIPPED: `{name}` is not installed (Debian: apt-get install {package}; .ci/run installs it)");
+        eprintln!(
+            "SKIPPED: `{name}` is not installed (Debian: apt-get install {package}; .ci/run installs it)"
+        );
     }
     found
 }
@@ -48,18 +57,35 @@ fn run_program(bin: &Path, dir: &Path, input: &str, log: &str) {
     let o = Command::new(bin)
         .current_dir(dir)
         .env("OMP_NUM_THREADS", "1")
-        .args(["-in", "in.case", "-var", "init", "init.data", "-log", log, "-screen", "none"])
+        .args([
+            "-in",
+            "in.case",
+            "-var",
+            "init",
+            "init.data",
+            "-log",
+            log,
+            "-screen",
+            "none",
+        ])
         .output()
         .unwrap();
     let tail = std::fs::read_to_string(dir.join(log)).unwrap_or_default();
-    assert!(o.status.success() && tail.contains("ALLDONE"), "{}: {}", bin.display(), &tail[tail.len().saturating_sub(3000)..]);
+    assert!(
+        o.status.success() && tail.contains("ALLDONE"),
+        "{}: {}",
+        bin.display(),
+        &tail[tail.len().saturating_sub(3000)..]
+    );
 }
 
 /// A dilute column of `n` grains on a jittered lattice (deterministic), as a data file with the box `lo`.
 fn write_init(path: &Path, n: usize, lo: [f64; 3], hi_margin: f64) {
     let mut state = 12345u64;
     let mut jitter = || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.1
     };
     let per_row = 6;
@@ -93,12 +119,17 @@ fn read_dump(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let mut lines = text.lines();
     let mut cols = Vec::new();
     for l in lines.by_ref() {
-        if let Some(c) = l.strip_prefix("ITEM: ATOMS").or_else(|| l.strip_prefix("ITEM: ENTRIES")) {
+        if let Some(c) = l
+            .strip_prefix("ITEM: ATOMS")
+            .or_else(|| l.strip_prefix("ITEM: ENTRIES"))
+        {
             cols = c.split_whitespace().map(String::from).collect();
             break;
         }
     }
-    let rows = lines.map(|l| l.split_whitespace().map(|t| t.parse().unwrap()).collect()).collect();
+    let rows = lines
+        .map(|l| l.split_whitespace().map(|t| t.parse().unwrap()).collect())
+        .collect();
     (cols, rows)
 }
 
@@ -113,7 +144,12 @@ fn positions(path: &Path) -> HashMap<u64, [f64; 3]> {
 /// Area of the Voronoi cell of `p` among `others` in the x–z plane: a square clipped by the bisector of
 /// every neighbour within 4 d (the cells of grains 3 d below the surface are closed well inside that).
 fn voronoi_area(p: [f64; 2], others: &[[f64; 2]]) -> f64 {
-    let mut poly = vec![[p[0] - 5.0, p[1] - 5.0], [p[0] + 5.0, p[1] - 5.0], [p[0] + 5.0, p[1] + 5.0], [p[0] - 5.0, p[1] + 5.0]];
+    let mut poly = vec![
+        [p[0] - 5.0, p[1] - 5.0],
+        [p[0] + 5.0, p[1] - 5.0],
+        [p[0] + 5.0, p[1] + 5.0],
+        [p[0] - 5.0, p[1] + 5.0],
+    ];
     for q in others {
         let d = [q[0] - p[0], q[1] - p[1]];
         if d == [0.0, 0.0] || d[0].hypot(d[1]) > 4.0 {
@@ -136,12 +172,21 @@ fn voronoi_area(p: [f64; 2], others: &[[f64; 2]]) -> f64 {
         poly = out;
     }
     let n = poly.len();
-    (0..n).map(|k| poly[k][0] * poly[(k + 1) % n][1] - poly[(k + 1) % n][0] * poly[k][1]).sum::<f64>().abs() / 2.0
+    (0..n)
+        .map(|k| poly[k][0] * poly[(k + 1) % n][1] - poly[(k + 1) % n][0] * poly[k][1])
+        .sum::<f64>()
+        .abs()
+        / 2.0
 }
 
 /// φ_conf and the layer mean of Tr Σ of one configuration from its dumps: `members` are atom ids,
 /// `total_force` gives the force on atom 1 of a contact row.
-fn independent(cfg: &Path, pairs: &Path, members: &[u64], total_force: &dyn Fn(&[f64]) -> [f64; 3]) -> (f64, f64) {
+fn independent(
+    cfg: &Path,
+    pairs: &Path,
+    members: &[u64],
+    total_force: &dyn Fn(&[f64]) -> [f64; 3],
+) -> (f64, f64) {
     let pos = positions(cfg);
     let pts: Vec<[f64; 2]> = pos.values().map(|p| [p[0], p[2]]).collect();
     let phi: f64 = members
@@ -165,7 +210,11 @@ fn independent(cfg: &Path, pairs: &Path, members: &[u64], total_force: &dyn Fn(&
         *trace.entry(a).or_default() += -n[0] * arm * f[0] - n[2] * arm * f[2];
         *trace.entry(b).or_default() += n[0] * arm * -f[0] + n[2] * arm * -f[2];
     }
-    let tr = members.iter().map(|m| trace.get(m).copied().unwrap_or(0.0)).sum::<f64>() / members.len() as f64;
+    let tr = members
+        .iter()
+        .map(|m| trace.get(m).copied().unwrap_or(0.0))
+        .sum::<f64>()
+        / members.len() as f64;
     (phi, tr)
 }
 
@@ -177,7 +226,11 @@ fn table(path: &Path, schema: arrow::datatypes::SchemaRef) -> Table {
 fn members(run: &Path) -> HashMap<u32, Vec<u32>> {
     let t = table(&run.join(schema::layer_file(LAYER)), schema::layer_schema());
     let g = t.u32(col::GRAIN).unwrap();
-    t.groups(col::TAP).unwrap().into_iter().map(|(k, r)| (k, g[r].to_vec())).collect()
+    t.groups(col::TAP)
+        .unwrap()
+        .into_iter()
+        .map(|(k, r)| (k, g[r].to_vec()))
+        .collect()
 }
 
 /// `SETTLED` / `TAPRESULT` lines of a log as key–value maps.
@@ -186,7 +239,13 @@ fn log_lines(path: &Path) -> Vec<HashMap<String, String>> {
         .unwrap()
         .lines()
         .filter(|l| l.starts_with("TAPRESULT ") || l.starts_with("SETTLED "))
-        .map(|l| l.split_whitespace().skip(1).filter_map(|t| t.split_once('=')).map(|(k, v)| (k.into(), v.into())).collect())
+        .map(|l| {
+            l.split_whitespace()
+                .skip(1)
+                .filter_map(|t| t.split_once('='))
+                .map(|(k, v)| (k.into(), v.into()))
+                .collect()
+        })
         .collect()
 }
 
@@ -211,8 +270,26 @@ fn import_and_check(dir: &Path, program: &str, log: &str, force: &dyn Fn(&[f64])
             .map(|p| p.to_string_lossy().into_owned())
             .collect();
         let log_path = dir.join(log);
-        let mut args = vec!["import", "lammps", "--program", program, "--pattern", "cfg.G{gamma}.k{tap}.txt", s(dir)];
-        args.extend(["--log", s(&log_path), "--width", "8.3", "--tree", s(&tree), "--realization", r, "--contacts"]);
+        let mut args = vec![
+            "import",
+            "lammps",
+            "--program",
+            program,
+            "--pattern",
+            "cfg.G{gamma}.k{tap}.txt",
+            s(dir),
+        ];
+        args.extend([
+            "--log",
+            s(&log_path),
+            "--width",
+            "8.3",
+            "--tree",
+            s(&tree),
+            "--realization",
+            r,
+            "--contacts",
+        ]);
         args.extend(pairs.iter().map(String::as_str));
         tapas(&args);
     }
@@ -220,9 +297,18 @@ fn import_and_check(dir: &Path, program: &str, log: &str, force: &dyn Fn(&[f64])
     let out = tapas(&["ensemble", s(&tree), "--layer", LAYER, "--k-avg", "2"]);
     assert!(tree.join(schema::ensemble_file(LAYER)).is_file(), "{out}");
     let run = tree.join("L=8.3/h=12/realization=0");
-    let obs = table(&run.join(schema::observables_file(LAYER)), schema::observables_schema());
+    let obs = table(
+        &run.join(schema::observables_file(LAYER)),
+        schema::observables_schema(),
+    );
     let taps = table(&run.join(schema::TAPS_FILE), schema::taps_schema());
-    let gamma: HashMap<u32, f64> = taps.u32(col::TAP).unwrap().iter().copied().zip(taps.f64(col::GAMMA).unwrap().iter().copied()).collect();
+    let gamma: HashMap<u32, f64> = taps
+        .u32(col::TAP)
+        .unwrap()
+        .iter()
+        .copied()
+        .zip(taps.f64(col::GAMMA).unwrap().iter().copied())
+        .collect();
     let layer = members(&run);
     let log = log_lines(&dir.join(log));
     assert_eq!(log.len(), obs.len(), "one log line per stored configuration");
@@ -235,22 +321,33 @@ fn import_and_check(dir: &Path, program: &str, log: &str, force: &dyn Fn(&[f64])
         let ids: Vec<u64> = layer[&tap].iter().map(|&g| u64::from(g) + 1).collect();
         assert!(ids.len() >= 10, "tap {tap}: {} layer grains", ids.len());
         let (phi, tr) = independent(&cfg, &pairs, &ids, force);
-        let ours = (obs.f64(dcol::PHI_CONF).unwrap()[k], obs.f64(dcol::TR_SIGMA).unwrap()[k]);
+        let ours = (
+            obs.f64(dcol::PHI_CONF).unwrap()[k],
+            obs.f64(dcol::TR_SIGMA).unwrap()[k],
+        );
         let zcm: f64 = log[k]["zcm"].parse().unwrap();
         let z_ours = obs.f64(dcol::Z_CM).unwrap()[k];
         worst[0] = worst[0].max((phi - ours.0).abs());
         worst[1] = worst[1].max((tr - ours.1).abs() / tr.abs().max(1.0));
         worst[2] = worst[2].max((zcm - z_ours).abs());
-        assert!(tr < -1.0 && (0.6..0.95).contains(&phi), "tap {tap}: φ {phi}, Tr Σ {tr}");
+        assert!(
+            tr < -1.0 && (0.6..0.95).contains(&phi),
+            "tap {tap}: φ {phi}, Tr Σ {tr}"
+        );
     }
-    eprintln!("{program}: max |Δφ_conf| = {:.2e}, max |ΔTr Σ|/|Tr Σ| = {:.2e}, max |Δz_cm| (log) = {:.2e}", worst[0], worst[1], worst[2]);
+    eprintln!(
+        "{program}: max |Δφ_conf| = {:.2e}, max |ΔTr Σ|/|Tr Σ| = {:.2e}, max |Δz_cm| (log) = {:.2e}",
+        worst[0], worst[1], worst[2]
+    );
     assert!(worst[0] < 1e-10 && worst[1] < 1e-9, "{worst:?}");
     worst
 }
 
 #[test]
 fn lammps_tapping_run_through_every_stage() {
-    let Some(lmp) = program("lmp", "lammps") else { return };
+    let Some(lmp) = program("lmp", "lammps") else {
+        return;
+    };
     let dir = tmpdir("lammps");
     write_init(&dir.join("init.data"), 100, [-0.5, -0.5, -1.0], 3.0);
     run_program(&lmp, &dir, "lammps/in.tap_small", "log.lammps");
@@ -265,11 +362,20 @@ fn lammps_tapping_run_through_every_stage() {
     for (k, l) in log.iter().enumerate().skip(1) {
         let steps = |n: &str| l[n].parse::<u64>().unwrap();
         assert_eq!(taps.u64(col::CYCLE_STEPS).unwrap()[k], 30014);
-        assert_eq!(taps.u64(col::SETTLE_STEPS).unwrap()[k], steps("steps_total") - 30014);
-        assert_eq!(taps.u64(col::STATIC_STEPS).unwrap()[k], steps("steps_trans") - 30014);
+        assert_eq!(
+            taps.u64(col::SETTLE_STEPS).unwrap()[k],
+            steps("steps_total") - 30014
+        );
+        assert_eq!(
+            taps.u64(col::STATIC_STEPS).unwrap()[k],
+            steps("steps_trans") - 30014
+        );
         let ke: f64 = l["ketr"].parse().unwrap();
         let ours = taps.f64(col::KE_TRANS).unwrap()[k];
-        assert!((ours - ke).abs() <= 1e-3 * ke, "tap {k}: KE {ours} from the dump, {ke} in the log");
+        assert!(
+            (ours - ke).abs() <= 1e-3 * ke,
+            "tap {k}: KE {ours} from the dump, {ke} in the log"
+        );
         let rot: f64 = l["kerot"].parse().unwrap();
         let settled = taps.bools(col::ROTATION_SETTLED).unwrap()[k];
         assert_eq!(settled, ours + rot < 1e-6, "tap {k}");
@@ -278,18 +384,26 @@ fn lammps_tapping_run_through_every_stage() {
     assert_eq!(gammas, &[0.0, 8.0, 8.0, 4.0, 4.0]);
     let amp = taps.f64(col::AMPLITUDE).unwrap()[1];
     assert!((amp - 8.0 / 2.0934_f64.powi(2)).abs() < 1e-3, "{amp}");
-    let info: serde_json::Value = serde_json::from_str(&tapas(&["info", s(&dir.join("tree")), "--json"])).unwrap();
+    let info: serde_json::Value =
+        serde_json::from_str(&tapas(&["info", s(&dir.join("tree")), "--json"])).unwrap();
     assert_eq!(info["runs"].as_array().unwrap().len(), 2);
     assert_eq!(info["runs"][0]["imported_from"], "lammps");
     let text = tapas(&["info", s(&dir.join("tree"))]);
-    assert!(text.contains("2 run(s), 2 complete") && text.contains("stages:") && text.contains("ensemble_D3_T4_M2"), "{text}");
+    assert!(
+        text.contains("2 run(s), 2 complete")
+            && text.contains("stages:")
+            && text.contains("ensemble_D3_T4_M2"),
+        "{text}"
+    );
     check_xyz_with_ase(&run);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn liggghts_run_through_every_stage() {
-    let Some(liggghts) = program("liggghts", "liggghts") else { return };
+    let Some(liggghts) = program("liggghts", "liggghts") else {
+        return;
+    };
     let dir = tmpdir("liggghts");
     // LIGGGHTS's primitive walls are planes at the box's faces: the box is the cell.
     write_init(&dir.join("init.data"), 100, [0.0, 0.0, 0.0], 3.0);
@@ -304,16 +418,25 @@ fn liggghts_run_through_every_stage() {
     for (k, l) in log_lines(&dir.join("log.liggghts")).iter().enumerate() {
         let ke: f64 = l["ketr"].parse().unwrap();
         let ours = taps.f64(col::KE_TRANS).unwrap()[k];
-        assert!((ours - ke).abs() <= 1e-9 * ke.max(1e-30) + 1e-25, "tap {k}: {ours} vs {ke}");
+        assert!(
+            (ours - ke).abs() <= 1e-9 * ke.max(1e-30) + 1e-25,
+            "tap {k}: {ours} vs {ke}"
+        );
         // No ω in the dump: the rotational energy comes from the log.
-        assert_eq!(taps.f64(col::KE_ROT).unwrap()[k], l["kerot"].parse::<f64>().unwrap());
+        assert_eq!(
+            taps.f64(col::KE_ROT).unwrap()[k],
+            l["kerot"].parse::<f64>().unwrap()
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// ASE reads the extended XYZ export with the positions of configs.parquet and the stages' arrays.
 fn check_xyz_with_ase(run: &Path) {
-    let ok = Command::new("python3").args(["-c", "import ase"]).status().is_ok_and(|s| s.success());
+    let ok = Command::new("python3")
+        .args(["-c", "import ase"])
+        .status()
+        .is_ok_and(|s| s.success());
     if !ok {
         eprintln!("SKIPPED: python3 cannot import ase (pip install ase; .ci/run installs it)");
         return;
@@ -342,9 +465,16 @@ fn check_xyz_with_ase(run: &Path) {
         for (k, row) in rows.clone().enumerate() {
             let p = pos[k].as_array().unwrap();
             // serde_json's float parsing may land one unit in the last place away from Python's repr.
-            let close = |a: &serde_json::Value, b: f64| (a.as_f64().unwrap() - b).abs() <= 1e-14 * b.abs().max(1.0);
-            assert!(close(&p[0], x[row]) && close(&p[2], z[row]), "tap {tap} grain {k}: {p:?}");
-            assert!(close(&f["tr_sigma"][k], sxx[row] + szz[row]), "tap {tap} grain {k}");
+            let close =
+                |a: &serde_json::Value, b: f64| (a.as_f64().unwrap() - b).abs() <= 1e-14 * b.abs().max(1.0);
+            assert!(
+                close(&p[0], x[row]) && close(&p[2], z[row]),
+                "tap {tap} grain {k}: {p:?}"
+            );
+            assert!(
+                close(&f["tr_sigma"][k], sxx[row] + szz[row]),
+                "tap {tap} grain {k}"
+            );
             assert!(close(&f["depth"][k], depth[row]), "tap {tap} grain {k}");
             let inside = layer[&tap].contains(&(k as u32));
             assert_eq!(f[format!("in_{LAYER}")][k].as_i64().unwrap(), i64::from(inside));
@@ -356,10 +486,16 @@ fn check_xyz_with_ase(run: &Path) {
 
 #[test]
 fn round_trip_through_a_lammps_data_file() {
-    let Some(lmp) = program("lmp", "lammps") else { return };
+    let Some(lmp) = program("lmp", "lammps") else {
+        return;
+    };
     let dir = tmpdir("roundtrip");
     let cfg = dir.join("run.in.toml");
-    std::fs::write(&cfg, "n_grains = 100\nseed = 3\n[model]\nwidth = 8.3\n[tap]\ngammas = [6.0]\ntaps_per_gamma = 1\n").unwrap();
+    std::fs::write(
+        &cfg,
+        "n_grains = 100\nseed = 3\n[model]\nwidth = 8.3\n[tap]\ngammas = [6.0]\ntaps_per_gamma = 1\n",
+    )
+    .unwrap();
     let ours = dir.join("tapas");
     tapas(&["simulate", "--config", s(&cfg), "--out", s(&ours)]);
     let data = dir.join("tap.data");
@@ -368,20 +504,43 @@ fn round_trip_through_a_lammps_data_file() {
     std::fs::copy(src, dir.join("in.run0")).unwrap();
     let o = Command::new(&lmp)
         .current_dir(&dir)
-        .args(["-in", "in.run0", "-var", "data", "tap.data", "-log", "log.run0", "-screen", "none"])
+        .args([
+            "-in", "in.run0", "-var", "data", "tap.data", "-log", "log.run0", "-screen", "none",
+        ])
         .output()
         .unwrap();
-    assert!(o.status.success(), "{}", std::fs::read_to_string(dir.join("log.run0")).unwrap_or_default());
+    assert!(
+        o.status.success(),
+        "{}",
+        std::fs::read_to_string(dir.join("log.run0")).unwrap_or_default()
+    );
     std::fs::write(dir.join("manifest.csv"), "file,gamma,tap\nrestart.cfg.txt,6,1\n").unwrap();
     let back = dir.join("back");
     let contacts = dir.join("restart.pairs.txt");
-    tapas(&["import", "lammps", "--manifest", s(&dir.join("manifest.csv")), "--contacts", s(&contacts), "--width", "8.3", "--out", s(&back)]);
+    tapas(&[
+        "import",
+        "lammps",
+        "--manifest",
+        s(&dir.join("manifest.csv")),
+        "--contacts",
+        s(&contacts),
+        "--width",
+        "8.3",
+        "--out",
+        s(&back),
+    ]);
     for run in [&ours, &back] {
         stages(run);
     }
     let read = |run: &Path| table(&run.join(schema::CONFIGS_FILE), schema::configs_schema());
     let (a, b) = (read(&ours), read(&back));
-    let tap1 = a.groups(col::TAP).unwrap().into_iter().find(|(t, _)| *t == 1).unwrap().1;
+    let tap1 = a
+        .groups(col::TAP)
+        .unwrap()
+        .into_iter()
+        .find(|(t, _)| *t == 1)
+        .unwrap()
+        .1;
     let mut err: f64 = 0.0;
     for c in [col::X, col::Y, col::Z] {
         let (u, v) = (&a.f64(c).unwrap()[tap1.clone()], b.f64(c).unwrap());
@@ -391,11 +550,19 @@ fn round_trip_through_a_lammps_data_file() {
     eprintln!("round trip: max position error {err:e}");
     assert!(err <= 1e-12, "{err}");
     // Stages that depend on positions only give the same output; compare tap 1 of ours with the import.
-    let obs = |run: &Path| table(&run.join(schema::observables_file(LAYER)), schema::observables_schema());
+    let obs = |run: &Path| {
+        table(
+            &run.join(schema::observables_file(LAYER)),
+            schema::observables_schema(),
+        )
+    };
     let (oa, ob) = (obs(&ours), obs(&back));
     let k = oa.u32(col::TAP).unwrap().iter().position(|&t| t == 1).unwrap();
     for c in [dcol::PHI_CONF, dcol::PHI_CONF_AREA, dcol::Z_CM, dcol::ROUGHNESS] {
-        assert!((oa.f64(c).unwrap()[k] - ob.f64(c).unwrap()[0]).abs() < 1e-12, "{c}");
+        assert!(
+            (oa.f64(c).unwrap()[k] - ob.f64(c).unwrap()[0]).abs() < 1e-12,
+            "{c}"
+        );
     }
     assert_eq!(oa.u32(dcol::N_A).unwrap()[k], ob.u32(dcol::N_A).unwrap()[0]);
     // Grain–grain contacts: the same pairs and overlaps. LAMMPS restarts at rest (a data file has no
@@ -404,19 +571,39 @@ fn round_trip_through_a_lammps_data_file() {
     type Forces = HashMap<(u32, i64), ([f64; 3], f64)>;
     let forces = |run: &Path, tap: u32| -> Forces {
         let t = table(&run.join(schema::CONTACTS_FILE), schema::contacts_schema());
-        let r = t.groups(col::TAP).unwrap().into_iter().find(|(k, _)| *k == tap).unwrap().1;
-        let (i, j, overlap) = (t.u32(col::I).unwrap(), t.i64(col::J).unwrap(), t.f64(col::OVERLAP).unwrap());
-        let f = [t.f64(col::FNX).unwrap(), t.f64(col::FNY).unwrap(), t.f64(col::FNZ).unwrap()];
-        let on_smaller = |k: usize| [0, 1, 2].map(|a| if i64::from(i[k]) < j[k] { f[a][k] } else { -f[a][k] });
+        let r = t
+            .groups(col::TAP)
+            .unwrap()
+            .into_iter()
+            .find(|(k, _)| *k == tap)
+            .unwrap()
+            .1;
+        let (i, j, overlap) = (
+            t.u32(col::I).unwrap(),
+            t.i64(col::J).unwrap(),
+            t.f64(col::OVERLAP).unwrap(),
+        );
+        let f = [
+            t.f64(col::FNX).unwrap(),
+            t.f64(col::FNY).unwrap(),
+            t.f64(col::FNZ).unwrap(),
+        ];
+        let on_smaller =
+            |k: usize| [0, 1, 2].map(|a| if i64::from(i[k]) < j[k] { f[a][k] } else { -f[a][k] });
         let key = |k: usize| (i[k].min(j[k] as u32), j[k].max(i64::from(i[k])));
-        r.filter(|&k| j[k] >= 0).map(|k| (key(k), (on_smaller(k), overlap[k]))).collect()
+        r.filter(|&k| j[k] >= 0)
+            .map(|k| (key(k), (on_smaller(k), overlap[k])))
+            .collect()
     };
     let (fa, fb) = (forces(&ours, 1), forces(&back, 1));
     assert_eq!(fa.len(), fb.len(), "the same grain–grain contacts");
     let (mut spring, mut damping) = (0.0_f64, 0.0_f64);
     for (key, (u, delta)) in &fa {
         let (v, delta_back) = fb[key];
-        assert!((delta - delta_back).abs() < 1e-12, "{key:?}: overlap {delta} vs {delta_back}");
+        assert!(
+            (delta - delta_back).abs() < 1e-12,
+            "{key:?}: overlap {delta} vs {delta_back}"
+        );
         let magnitude = v.iter().map(|c| c * c).sum::<f64>().sqrt();
         spring = spring.max((magnitude - 1e5 * delta).abs() / (1e5 * delta));
         damping = damping.max((0..3).map(|a| (u[a] - v[a]).abs()).fold(0.0, f64::max));

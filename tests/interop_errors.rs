@@ -12,7 +12,9 @@ use tapas::io::table::Table;
 const TAPAS: &str = env!("CARGO_BIN_EXE_tapas");
 
 fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/interop").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/interop")
+        .join(name)
 }
 
 fn tmpdir(name: &str) -> PathBuf {
@@ -41,7 +43,11 @@ fn import(name: &str, configs: &[&str], contacts: Option<&str>) -> (bool, String
         args.push(fixture(c).display().to_string());
     }
     let o = Command::new(TAPAS).args(&args).output().unwrap();
-    (o.status.success(), String::from_utf8_lossy(&o.stderr).into_owned(), out)
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+        out,
+    )
 }
 
 fn rejected(name: &str, configs: &[&str], contacts: Option<&str>, file: &str, what: &[&str]) {
@@ -53,41 +59,85 @@ fn rejected(name: &str, configs: &[&str], contacts: Option<&str>, file: &str, wh
     }
     assert!(!err.contains("panicked"), "{err}");
     let parent = out.parent().unwrap();
-    let left: Vec<_> = std::fs::read_dir(parent).unwrap().filter_map(|e| e.ok()).map(|e| e.file_name()).collect();
-    assert_eq!(left, vec![std::ffi::OsString::from("manifest.csv")], "{name}: nothing half-written");
+    let left: Vec<_> = std::fs::read_dir(parent)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name())
+        .collect();
+    assert_eq!(
+        left,
+        vec![std::ffi::OsString::from("manifest.csv")],
+        "{name}: nothing half-written"
+    );
     let _ = std::fs::remove_dir_all(parent);
 }
 
 #[test]
 fn a_truncated_frame_names_file_and_line() {
-    rejected("truncated", &["truncated.txt"], None, "truncated.txt", &["line 12", "truncated", "2 of 3 rows"]);
+    rejected(
+        "truncated",
+        &["truncated.txt"],
+        None,
+        "truncated.txt",
+        &["line 12", "truncated", "2 of 3 rows"],
+    );
 }
 
 #[test]
 fn a_missing_column_names_file_and_line() {
-    rejected("column", &["missing_column.txt"], None, "missing_column.txt", &["line 9", "missing column `z`"]);
+    rejected(
+        "column",
+        &["missing_column.txt"],
+        None,
+        "missing_column.txt",
+        &["line 9", "missing column `z`"],
+    );
 }
 
 #[test]
 fn duplicate_ids_name_both_lines() {
-    rejected("dup", &["duplicate_ids.txt"], None, "duplicate_ids.txt", &["line 12", "duplicate atom id 2", "line 11"]);
+    rejected(
+        "dup",
+        &["duplicate_ids.txt"],
+        None,
+        "duplicate_ids.txt",
+        &["line 12", "duplicate atom id 2", "line 11"],
+    );
 }
 
 #[test]
 fn a_contact_naming_an_absent_atom_names_file_and_line() {
     let what = ["line 11", "atom 7, absent from the configuration"];
-    rejected("absent", &["good.txt"], Some("pairs_absent_atom.txt"), "pairs_absent_atom.txt", &what);
+    rejected(
+        "absent",
+        &["good.txt"],
+        Some("pairs_absent_atom.txt"),
+        "pairs_absent_atom.txt",
+        &what,
+    );
 }
 
 #[test]
 fn an_atom_count_that_changes_names_file_and_line() {
     let what = ["line 13", "2 atoms", "has 3", "must not change"];
-    rejected("count", &["count_changes.txt", "count_changes.txt"], None, "count_changes.txt", &what);
+    rejected(
+        "count",
+        &["count_changes.txt", "count_changes.txt"],
+        None,
+        "count_changes.txt",
+        &what,
+    );
 }
 
 #[test]
 fn a_frame_without_its_manifest_row_is_an_error() {
-    rejected("frames", &["count_changes.txt"], None, "count_changes.txt", &["2 frames", "1 configuration(s)"]);
+    rejected(
+        "frames",
+        &["count_changes.txt"],
+        None,
+        "count_changes.txt",
+        &["2 frames", "1 configuration(s)"],
+    );
 }
 
 #[test]
@@ -114,18 +164,37 @@ fn a_gzip_dump_imports_with_checksum_and_contacts() {
     let prov = &meta.iter().find(|(k, _)| k == "tapas.provenance").unwrap().1;
     let prov: serde_json::Value = serde_json::from_str(prov).unwrap();
     use sha2::Digest;
-    let sha: String = sha2::Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect();
+    let sha: String = sha2::Sha256::digest(&bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
     assert_eq!(prov["sources"][0]["sha256"], sha.as_str());
     assert!(prov["wall_contacts"].as_str().unwrap().starts_with("absent"));
     let taps = Table::read(&out.join(schema::TAPS_FILE), &schema::taps_schema()).unwrap();
-    assert_eq!((taps.u32(col::TAP).unwrap(), taps.f64(col::GAMMA).unwrap()), (&[3][..], &[2.5][..]));
+    assert_eq!(
+        (taps.u32(col::TAP).unwrap(), taps.f64(col::GAMMA).unwrap()),
+        (&[3][..], &[2.5][..])
+    );
     let c = Table::read(&out.join(schema::CONTACTS_FILE), &schema::contacts_schema()).unwrap();
-    assert_eq!((c.u32(col::I).unwrap(), c.i64(col::J).unwrap()), (&[0, 0][..], &[1, 2][..]));
+    assert_eq!(
+        (c.u32(col::I).unwrap(), c.i64(col::J).unwrap()),
+        (&[0, 0][..], &[1, 2][..])
+    );
     // Row `3 1` of the dump: force on atom 3 reversed onto grain 0, point half-way between the centres.
-    let (fnx, fnz, fty) = (c.f64(col::FNX).unwrap()[1], c.f64(col::FNZ).unwrap()[1], c.f64(col::FTY).unwrap()[1]);
-    assert!((fnx + 1.0140402531267876).abs() < 1e-12 && (fnz + 1.723868430315539).abs() < 1e-12, "{fnx} {fnz}");
+    let (fnx, fnz, fty) = (
+        c.f64(col::FNX).unwrap()[1],
+        c.f64(col::FNZ).unwrap()[1],
+        c.f64(col::FTY).unwrap()[1],
+    );
+    assert!(
+        (fnx + 1.0140402531267876).abs() < 1e-12 && (fnz + 1.723868430315539).abs() < 1e-12,
+        "{fnx} {fnz}"
+    );
     assert!((fty + 0.25).abs() < 1e-12, "{fty}");
     let (px, pz) = (c.f64(col::PX).unwrap()[1], c.f64(col::PZ).unwrap()[1]);
-    assert!((px - 0.75).abs() < 1e-12 && (pz - 0.925).abs() < 1e-12, "{px} {pz}");
+    assert!(
+        (px - 0.75).abs() < 1e-12 && (pz - 0.925).abs() < 1e-12,
+        "{px} {pz}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

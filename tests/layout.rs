@@ -1,6 +1,7 @@
 //! The data flows one way — sim → run → io → analysis → ensemble → plot, with cli and perf on top — so
-//! no module imports one above it; interop (imports, exports, info) sits on io and never names sim or run. Read from the sources as text: a `crate::…` path into a module further
-//! up the flow fails here, naming the file and line.
+//! no module imports one above it; interop (imports, exports, info) sits on io and never names sim or run.
+//! Read from the sources as text: a `crate::…` path into a module further up the flow fails here, naming
+//! the file and line.
 
 use std::path::Path;
 

@@ -153,7 +153,9 @@ pub(super) fn run_import(cmd: &ImportCmd) -> anyhow::Result<()> {
     let entries = match (&a.manifest, &a.pattern) {
         (Some(m), _) => read_manifest(m)?,
         (None, Some(p)) => Pattern::parse(p)?.entries(&a.files)?,
-        (None, None) => anyhow::bail!("give --manifest FILE or --pattern 'NAME{{gamma}}…{{tap}}…' for the configurations"),
+        (None, None) => {
+            anyhow::bail!("give --manifest FILE or --pattern 'NAME{{gamma}}…{{tap}}…' for the configurations")
+        }
     };
     let layout_text = a.contact_columns.clone().unwrap_or_else(|| {
         match a.program {
@@ -162,7 +164,9 @@ pub(super) fn run_import(cmd: &ImportCmd) -> anyhow::Result<()> {
         }
         .to_string()
     });
-    let omega = a.omega.unwrap_or(2.0 * std::f64::consts::PI * 33.0 * (1e-3_f64 / 9.81).sqrt());
+    let omega = a
+        .omega
+        .unwrap_or(2.0 * std::f64::consts::PI * 33.0 * (1e-3_f64 / 9.81).sqrt());
     if !(a.width.is_finite() && a.width > 0.0) {
         anyhow::bail!("--width {}: a cell width > 0 is needed", a.width);
     }
@@ -207,9 +211,16 @@ pub(super) fn run_export(cmd: &ExportCmd) -> anyhow::Result<()> {
             println!("export xyz: {frames} frame(s) → {}", out.display());
         }
         ExportCmd::LammpsData(a) => {
-            let out = a.out.clone().unwrap_or_else(|| a.run.join(format!("tap_{}.data", a.tap)));
+            let out = a
+                .out
+                .clone()
+                .unwrap_or_else(|| a.run.join(format!("tap_{}.data", a.tap)));
             let atoms = export_lammps_data::export_lammps_data(&a.run, a.tap, &out)?;
-            println!("export lammps-data: tap {}, {atoms} atoms → {}", a.tap, out.display());
+            println!(
+                "export lammps-data: tap {}, {atoms} atoms → {}",
+                a.tap,
+                out.display()
+            );
         }
     }
     Ok(())

@@ -60,7 +60,12 @@ pub fn parse_layout(text: &str) -> Result<Vec<Field>> {
                 "id2" => Field::Id2,
                 "dist" => Field::Dist,
                 "_" | "skip" => Field::Skip,
-                _ => match (t.get(..2), t.get(2..).and_then(axis), t.get(..1), t.get(1..).and_then(axis)) {
+                _ => match (
+                    t.get(..2),
+                    t.get(2..).and_then(axis),
+                    t.get(..1),
+                    t.get(1..).and_then(axis),
+                ) {
                     (Some("fn"), Some(a), _, _) => Field::Normal(a),
                     (Some("ft"), Some(a), _, _) => Field::Tangential(a),
                     (_, _, Some("f"), Some(a)) => Field::Total(a),
@@ -79,7 +84,9 @@ pub fn parse_layout(text: &str) -> Result<Vec<Field>> {
         return Err(bad("give either fnx fny fnz or fx fy fz".into()));
     }
     if total && (0..3).any(|a| has(Field::Tangential(a))) {
-        return Err(bad("ft… with fx fy fz: the tangential part is taken from the total force".into()));
+        return Err(bad(
+            "ft… with fx fy fz: the tangential part is taken from the total force".into(),
+        ));
     }
     Ok(fields)
 }
@@ -121,7 +128,10 @@ pub fn contacts_of(
         for (end, c) in ends.iter_mut().zip(c_id) {
             let id = frame.get(row, c.unwrap_or_default());
             *end = grain_of(id).ok_or_else(|| {
-                frame.error(line, format!("contact names atom {id}, absent from the configuration"))
+                frame.error(
+                    line,
+                    format!("contact names atom {id}, absent from the configuration"),
+                )
             })?;
         }
         let [a, b] = ends;
@@ -146,7 +156,8 @@ pub fn contacts_of(
             }
         }
         let overlap = 1.0 - r;
-        if !(overlap > 0.0 && r > 0.0) || !seen.insert((a.min(b), a.max(b))) {
+        let touching = overlap > 0.0 && r > 0.0;
+        if !(touching && seen.insert((a.min(b), a.max(b)))) {
             continue;
         }
         // n points from the second grain to the first, as in tapas's own contacts.

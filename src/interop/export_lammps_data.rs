@@ -29,13 +29,28 @@ pub fn lammps_data_text(dir: &Path, tap: u32) -> Result<String> {
     let (ylo, yhi) = lo_hi(1, 0.0, run.thickness);
     let (zlo, zhi) = lo_hi(2, 0.0, 1.0);
     let mut s = String::new();
-    let _ = writeln!(s, "LAMMPS data file from tapas: tap {tap} of a run of {} grains (atom_style sphere)\n", c.xyz.len());
+    let _ = writeln!(
+        s,
+        "LAMMPS data file from tapas: tap {tap} of a run of {} grains (atom_style sphere)\n",
+        c.xyz.len()
+    );
     let _ = writeln!(s, "{} atoms\n1 atom types\n", c.xyz.len());
-    let _ = writeln!(s, "{xlo} {xhi} xlo xhi\n{ylo} {yhi} ylo yhi\n{zlo} {} zlo zhi\n", zhi + 1.0);
+    let _ = writeln!(
+        s,
+        "{xlo} {xhi} xlo xhi\n{ylo} {yhi} ylo yhi\n{zlo} {} zlo zhi\n",
+        zhi + 1.0
+    );
     let _ = writeln!(s, "Atoms # sphere\n");
     for (g, p) in c.xyz.iter().enumerate() {
         // Rust's shortest representation reads back to the same double (LAMMPS parses with strtod).
-        let _ = writeln!(s, "{} 1 1 {UNIT_SPHERE_DENSITY} {} {} {}", g + 1, p[0], p[1], p[2]);
+        let _ = writeln!(
+            s,
+            "{} 1 1 {UNIT_SPHERE_DENSITY} {} {} {}",
+            g + 1,
+            p[0],
+            p[1],
+            p[2]
+        );
     }
     Ok(s)
 }
@@ -43,7 +58,12 @@ pub fn lammps_data_text(dir: &Path, tap: u32) -> Result<String> {
 /// Writes [`lammps_data_text`] to `out` atomically; returns the number of atoms.
 pub fn export_lammps_data(dir: &Path, tap: u32, out: &Path) -> Result<usize> {
     let text = lammps_data_text(dir, tap)?;
-    let atoms = text.lines().skip(2).next().and_then(|l| l.split(' ').next()).and_then(|n| n.parse().ok()).unwrap_or(0);
+    let atoms = text
+        .lines()
+        .nth(2)
+        .and_then(|l| l.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(0);
     atomic_write(out, text.as_bytes())?;
     Ok(atoms)
 }

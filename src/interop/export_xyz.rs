@@ -48,7 +48,12 @@ impl RunView {
             .filter(|t| t.is_finite() && *t > 0.0)
             .unwrap_or(1.1);
         let taps = Table::read(&dir.join(schema::TAPS_FILE), &schema::taps_schema())?;
-        let gamma = taps.u32(col::TAP)?.iter().copied().zip(taps.f64(col::GAMMA)?.iter().copied()).collect();
+        let gamma = taps
+            .u32(col::TAP)?
+            .iter()
+            .copied()
+            .zip(taps.f64(col::GAMMA)?.iter().copied())
+            .collect();
         let t = Table::read(&dir.join(schema::CONFIGS_FILE), &schema::configs_schema())?;
         let (x, y, z) = (t.f64(col::X)?, t.f64(col::Y)?, t.f64(col::Z)?);
         let configs = t
@@ -75,10 +80,13 @@ impl RunView {
         }
         taps.iter()
             .map(|t| {
-                self.configs.iter().find(|c| c.tap == *t).ok_or_else(|| Error::Format {
-                    path: self.dir.join(schema::CONFIGS_FILE),
-                    what: format!("no configuration for tap {t}"),
-                })
+                self.configs
+                    .iter()
+                    .find(|c| c.tap == *t)
+                    .ok_or_else(|| Error::Format {
+                        path: self.dir.join(schema::CONFIGS_FILE),
+                        what: format!("no configuration for tap {t}"),
+                    })
             })
             .collect()
     }
@@ -100,7 +108,9 @@ fn per_grain(t: &Table, n: usize, value: &dyn Fn(usize) -> f64) -> Result<HashMa
         let mut v = vec![0.0; n];
         for k in r {
             let g = grain[k] as usize;
-            let slot = v.get_mut(g).ok_or_else(|| t.error(&format!("row {k}: grain {g} out of range (N = {n})")))?;
+            let slot = v
+                .get_mut(g)
+                .ok_or_else(|| t.error(&format!("row {k}: grain {g} out of range (N = {n})")))?;
             *slot = value(k);
         }
         out.insert(tap, v);
@@ -115,7 +125,9 @@ pub fn stage_names(dir: &Path, prefix: &str) -> Result<Vec<String>> {
         .filter_map(|e| e.ok())
         .filter_map(|e| {
             let name = e.file_name().to_string_lossy().into_owned();
-            name.strip_prefix(prefix)?.strip_suffix(".parquet").map(str::to_string)
+            name.strip_prefix(prefix)?
+                .strip_suffix(".parquet")
+                .map(str::to_string)
         })
         .collect();
     v.sort();
@@ -128,17 +140,29 @@ fn grain_columns(dir: &Path, n: usize) -> Result<Vec<GrainColumn>> {
     if surface.is_file() {
         let t = Table::read(&surface, &schema::surface_schema())?;
         let d = t.f64(dcol::DEPTH)?;
-        out.push(GrainColumn { name: dcol::DEPTH.into(), integer: false, values: per_grain(&t, n, &|k| d[k])? });
+        out.push(GrainColumn {
+            name: dcol::DEPTH.into(),
+            integer: false,
+            values: per_grain(&t, n, &|k| d[k])?,
+        });
     }
     for layer in stage_names(dir, "layer_")? {
         let t = Table::read(&dir.join(schema::layer_file(&layer)), &schema::layer_schema())?;
-        out.push(GrainColumn { name: format!("in_{layer}"), integer: true, values: per_grain(&t, n, &|_| 1.0)? });
+        out.push(GrainColumn {
+            name: format!("in_{layer}"),
+            integer: true,
+            values: per_grain(&t, n, &|_| 1.0)?,
+        });
         let vor = dir.join(schema::voronoi_file(&layer));
         if vor.is_file() {
             let t = Table::read(&vor, &schema::voronoi_schema())?;
             let phi = t.f64(dcol::PHI_LOCAL)?;
             let name = format!("{}_{layer}", dcol::PHI_LOCAL);
-            out.push(GrainColumn { name, integer: false, values: per_grain(&t, n, &|k| phi[k])? });
+            out.push(GrainColumn {
+                name,
+                integer: false,
+                values: per_grain(&t, n, &|k| phi[k])?,
+            });
         }
     }
     let stress = dir.join(schema::STRESS_FILE);
@@ -146,7 +170,11 @@ fn grain_columns(dir: &Path, n: usize) -> Result<Vec<GrainColumn>> {
         let t = Table::read(&stress, &schema::stress_schema())?;
         let (sxx, szz) = (t.f64(dcol::SIGMA[0][0])?, t.f64(dcol::SIGMA[2][2])?);
         let values = per_grain(&t, n, &|k| sxx[k] + szz[k])?;
-        out.push(GrainColumn { name: dcol::TR_SIGMA.into(), integer: false, values });
+        out.push(GrainColumn {
+            name: dcol::TR_SIGMA.into(),
+            integer: false,
+            values,
+        });
     }
     Ok(out)
 }
@@ -157,7 +185,7 @@ pub fn xyz_text(dir: &Path, taps: &[u32]) -> Result<String> {
     let chosen = run.select(taps)?;
     let n = chosen.first().map_or(0, |c| c.xyz.len());
     let columns = grain_columns(dir, n)?;
-    let mut properties = format!("species:S:1:pos:R:3:radius:R:1");
+    let mut properties = "species:S:1:pos:R:3:radius:R:1".to_string();
     for c in &columns {
         let _ = write!(properties, ":{}:{}:1", c.name, if c.integer { "I" } else { "R" });
     }

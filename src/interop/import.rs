@@ -13,7 +13,7 @@ use crate::io::run_dir::{RUN_TOML, atomic_write};
 use crate::io::schema::{self, ContactRow, TapRow, configs_batch, contacts_batch, hive, taps_batch};
 
 use super::contacts::{Field, contacts_of};
-use super::lammps_dump::{Frame, FrameKind, read_bytes, parse_frames};
+use super::lammps_dump::{Frame, FrameKind, parse_frames, read_bytes};
 use super::tap_sources::{Entry, LogTap};
 
 /// Metadata key of the import's provenance (JSON: sources and checksums, importer, what is unknown).
@@ -115,15 +115,28 @@ pub fn import(opts: &ImportOptions) -> Result<Imported> {
         let frames = &frames_of[&e.file];
         let frame = frames.get(e.frame).ok_or_else(|| Error::Format {
             path: e.file.clone(),
-            what: format!("{} frame(s), but {} asks for frame {}", frames.len(), e.origin, e.frame + 1),
+            what: format!(
+                "{} frame(s), but {} asks for frame {}",
+                frames.len(),
+                e.origin,
+                e.frame + 1
+            ),
         })?;
         configs.push(config(e, frame, opts.axes)?);
     }
     for f in &files {
-        let (frames, used) = (frames_of[f].len(), opts.entries.iter().filter(|e| &e.file == f).count());
+        let (frames, used) = (
+            frames_of[f].len(),
+            opts.entries.iter().filter(|e| &e.file == f).count(),
+        );
         if frames != used {
-            let what = format!("{frames} frames, but {used} configuration(s) listed for this file (list one per frame)");
-            return Err(Error::Format { path: f.clone(), what });
+            let what = format!(
+                "{frames} frames, but {used} configuration(s) listed for this file (list one per frame)"
+            );
+            return Err(Error::Format {
+                path: f.clone(),
+                what,
+            });
         }
     }
     configs.sort_by_key(|c| c.entry.tap);
@@ -145,14 +158,21 @@ pub fn import(opts: &ImportOptions) -> Result<Imported> {
 fn load(path: &Path) -> Result<(Vec<Frame>, String, u64)> {
     let raw = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let sha = sha256_hex(&raw);
-    let text = if raw.starts_with(&[0x1f, 0x8b]) { read_bytes(path)? } else { raw.clone() };
+    let text = if raw.starts_with(&[0x1f, 0x8b]) {
+        read_bytes(path)?
+    } else {
+        raw.clone()
+    };
     Ok((parse_frames(path, &text)?, sha, raw.len() as u64))
 }
 
 /// Hex SHA-256 of `bytes`.
 pub fn sha256_hex(bytes: &[u8]) -> String {
     use sha2::Digest;
-    sha2::Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 fn source_json(path: &Path, role: &str, sha: &str, bytes: u64) -> serde_json::Value {
@@ -162,23 +182,34 @@ fn source_json(path: &Path, role: &str, sha: &str, bytes: u64) -> serde_json::Va
 /// Grain ids (sorted), positions in tapas's axes and kinetic energies of one atoms frame.
 fn config(e: &Entry, f: &Frame, axes: Axes) -> Result<Config> {
     if f.kind != FrameKind::Atoms {
-        return Err(f.error(f.header_line, "a `dump local` frame where a configuration (`ITEM: ATOMS`) was expected"));
+        return Err(f.error(
+            f.header_line,
+            "a `dump local` frame where a configuration (`ITEM: ATOMS`) was expected",
+        ));
     }
     let find = |names: &[&str]| names.iter().find_map(|n| f.column(n));
     let need = |axis: &str| {
         find(&[axis, &format!("{axis}u"), &format!("{axis}s")]).ok_or_else(|| {
-            f.error(f.header_line, format!("missing column `{axis}` (have: {})", f.columns.join(" ")))
+            f.error(
+                f.header_line,
+                format!("missing column `{axis}` (have: {})", f.columns.join(" ")),
+            )
         })
     };
-    let id = f
-        .column("id")
-        .ok_or_else(|| f.error(f.header_line, format!("missing column `id` (have: {})", f.columns.join(" "))))?;
+    let id = f.column("id").ok_or_else(|| {
+        f.error(
+            f.header_line,
+            format!("missing column `id` (have: {})", f.columns.join(" ")),
+        )
+    })?;
     let pos = [need("x")?, need("y")?, need("z")?];
     let scaled: Vec<bool> = pos.iter().map(|&c| f.columns[c].ends_with('s')).collect();
     if scaled.iter().any(|s| *s) && f.bounds.is_none() {
         return Err(f.error(f.header_line, "scaled coordinates without `ITEM: BOX BOUNDS`"));
     }
-    let size = find(&["diameter"]).map(|c| (c, 1.0)).or_else(|| find(&["radius"]).map(|c| (c, 2.0)));
+    let size = find(&["diameter"])
+        .map(|c| (c, 1.0))
+        .or_else(|| find(&["radius"]).map(|c| (c, 2.0)));
     let vel = [f.column("vx"), f.column("vy"), f.column("vz")];
     let omega = [f.column("omegax"), f.column("omegay"), f.column("omegaz")];
     let mass = f.column("mass");
@@ -191,7 +222,10 @@ fn config(e: &Entry, f: &Frame, axes: Axes) -> Result<Config> {
         if let Some((c, scale)) = size {
             let d = f.get(r, c) * scale;
             if (d - 1.0).abs() > 1e-6 {
-                return Err(f.error(f.row_line(r), format!("diameter {d}: tapas's stages take grains of diameter 1")));
+                return Err(f.error(
+                    f.row_line(r),
+                    format!("diameter {d}: tapas's stages take grains of diameter 1"),
+                ));
             }
         }
     }
@@ -200,25 +234,39 @@ fn config(e: &Entry, f: &Frame, axes: Axes) -> Result<Config> {
         let (first, second) = (w[0].min(w[1]), w[0].max(w[1]));
         return Err(f.error(
             f.row_line(second),
-            format!("duplicate atom id {} (first at line {})", f.get(first, id), f.row_line(first)),
+            format!(
+                "duplicate atom id {} (first at line {})",
+                f.get(first, id),
+                f.row_line(first)
+            ),
         ));
     }
     let bounds = f.bounds.unwrap_or([[0.0, 1.0]; 3]);
     let src = |r: usize| -> [f64; 3] {
         [0, 1, 2].map(|a| {
             let v = f.get(r, pos[a]);
-            if scaled[a] { bounds[a][0] + v * (bounds[a][1] - bounds[a][0]) } else { v }
+            if scaled[a] {
+                bounds[a][0] + v * (bounds[a][1] - bounds[a][0])
+            } else {
+                v
+            }
         })
     };
     let ke = match (vel, omega) {
         ([Some(a), Some(b), Some(c)], w) => {
             let n = f.rows().max(1) as f64;
             let m = |r: usize| mass.map_or(1.0, |c| f.get(r, c));
-            let tr: f64 = (0..f.rows()).map(|r| 0.5 * m(r) * [a, b, c].iter().map(|&k| f.get(r, k).powi(2)).sum::<f64>()).sum();
+            let tr: f64 = (0..f.rows())
+                .map(|r| 0.5 * m(r) * [a, b, c].iter().map(|&k| f.get(r, k).powi(2)).sum::<f64>())
+                .sum();
             let rot: Option<f64> = match w {
                 [Some(a), Some(b), Some(c)] => Some(
                     (0..f.rows())
-                        .map(|r| 0.5 * SPHERE_INERTIA * m(r) * [a, b, c].iter().map(|&k| f.get(r, k).powi(2)).sum::<f64>())
+                        .map(|r| {
+                            0.5 * SPHERE_INERTIA
+                                * m(r)
+                                * [a, b, c].iter().map(|&k| f.get(r, k).powi(2)).sum::<f64>()
+                        })
                         .sum::<f64>()
                         / n,
                 ),
@@ -248,7 +296,10 @@ fn check_configs(configs: &[Config], opts: &ImportOptions) -> Result<()> {
         if w[0].entry.tap == w[1].entry.tap {
             return Err(Error::Format {
                 path: w[1].entry.file.clone(),
-                what: format!("tap {} given twice ({} and {})", w[1].entry.tap, w[0].entry.origin, w[1].entry.origin),
+                what: format!(
+                    "tap {} given twice ({} and {})",
+                    w[1].entry.tap, w[0].entry.origin, w[1].entry.origin
+                ),
             });
         }
     }
@@ -263,7 +314,10 @@ fn check_configs(configs: &[Config], opts: &ImportOptions) -> Result<()> {
             )));
         }
         if let Some(k) = (0..c.ids.len()).find(|&k| c.ids[k] != first.ids[k]) {
-            return Err(here(format!("atom id {} is not among those of the first configuration", c.ids[k])));
+            return Err(here(format!(
+                "atom id {} is not among those of the first configuration",
+                c.ids[k]
+            )));
         }
         let l = opts.width;
         if let Some((g, p)) = c.xyz.iter().enumerate().find(|(_, p)| p[0] < 0.0 || p[0] > l) {
@@ -276,7 +330,11 @@ fn check_configs(configs: &[Config], opts: &ImportOptions) -> Result<()> {
     Ok(())
 }
 
-fn read_contacts(opts: &ImportOptions, configs: &[Config], sources: &mut Vec<serde_json::Value>) -> Result<Vec<Vec<ContactRow>>> {
+fn read_contacts(
+    opts: &ImportOptions,
+    configs: &[Config],
+    sources: &mut Vec<serde_json::Value>,
+) -> Result<Vec<Vec<ContactRow>>> {
     let mut out = vec![Vec::new(); configs.len()];
     if opts.contacts.is_empty() {
         return Ok(out);
@@ -299,13 +357,25 @@ fn read_contacts(opts: &ImportOptions, configs: &[Config], sources: &mut Vec<ser
         sources.push(source_json(p, "contacts", &sha, bytes));
         for f in &frames {
             if f.kind != FrameKind::Local {
-                return Err(f.error(f.header_line, "an `ITEM: ATOMS` frame where contacts (`dump local`) were expected"));
+                return Err(f.error(
+                    f.header_line,
+                    "an `ITEM: ATOMS` frame where contacts (`dump local`) were expected",
+                ));
             }
             let &k = by_step.get(&f.timestep).ok_or_else(|| {
-                f.error(f.line, format!("contacts at timestep {}, where no configuration was stored", f.timestep))
+                f.error(
+                    f.line,
+                    format!(
+                        "contacts at timestep {}, where no configuration was stored",
+                        f.timestep
+                    ),
+                )
             })?;
             if done[k] {
-                return Err(f.error(f.line, format!("a second contact frame for timestep {}", f.timestep)));
+                return Err(f.error(
+                    f.line,
+                    format!("a second contact frame for timestep {}", f.timestep),
+                ));
             }
             out[k] = contacts_of(f, &opts.layout, &grain_of, &configs[k].xyz, &map)?;
             done[k] = true;
@@ -315,7 +385,10 @@ fn read_contacts(opts: &ImportOptions, configs: &[Config], sources: &mut Vec<ser
         return Err(super::lammps_dump::at_line(
             &configs[k].entry.file,
             configs[k].frame_line,
-            format!("no contact frame at timestep {} among the --contacts files", configs[k].timestep),
+            format!(
+                "no contact frame at timestep {} among the --contacts files",
+                configs[k].timestep
+            ),
         ));
     }
     Ok(out)
@@ -334,7 +407,10 @@ fn tap_rows(configs: &[Config], opts: &ImportOptions, log: &HashMap<u64, LogTap>
             });
             let k = in_gamma.entry(g.to_bits()).or_insert(0);
             let omega = c.entry.omega.unwrap_or(opts.omega);
-            let amplitude = c.entry.amplitude.unwrap_or(if omega > 0.0 { g / (omega * omega) } else { 0.0 });
+            let amplitude = c
+                .entry
+                .amplitude
+                .unwrap_or(if omega > 0.0 { g / (omega * omega) } else { 0.0 });
             let zcm = c.xyz.iter().map(|p| p[2]).sum::<f64>() / c.xyz.len().max(1) as f64;
             let l = log.get(&c.timestep).copied().unwrap_or_default();
             let ke_trans = c.ke.map(|k| k.0).or(l.ke_trans).unwrap_or(0.0);
@@ -386,7 +462,10 @@ fn unknowns(opts: &ImportOptions, with_log: bool, with_ke: bool, with_rot: bool)
         v.push("cycle_steps, settle_steps, static_steps: no log given; stored as 0".into());
     }
     if !with_ke && !with_log {
-        v.push("ke_trans, ke_rot: no velocities in the dumps and no log; stored as 0, taps assumed static".into());
+        v.push(
+            "ke_trans, ke_rot: no velocities in the dumps and no log; stored as 0, taps assumed static"
+                .into(),
+        );
     } else if !with_rot && !with_log {
         v.push("ke_rot: no omegax omegay omegaz in the dumps and no log; stored as 0".into());
     }
@@ -418,13 +497,19 @@ fn write_run(
     let axis = |a: usize| ["x", "y", "z"][a];
     let mut import = toml::Table::new();
     import.insert("program".into(), opts.program.clone().into());
-    import.insert("importer".into(), format!("tapas import lammps {}", env!("CARGO_PKG_VERSION")).into());
+    import.insert(
+        "importer".into(),
+        format!("tapas import lammps {}", env!("CARGO_PKG_VERSION")).into(),
+    );
     import.insert("width_axis".into(), axis(opts.axes.0[0]).into());
     import.insert("thickness_axis".into(), axis(opts.axes.0[1]).into());
     import.insert("vertical_axis".into(), axis(opts.axes.0[2]).into());
     import.insert("ke_threshold".into(), opts.ke_threshold.into());
     import.insert("wall_contacts".into(), WALLS_ABSENT.into());
-    import.insert("unknown".into(), toml::Value::Array(unknown.iter().map(|s| s.clone().into()).collect()));
+    import.insert(
+        "unknown".into(),
+        toml::Value::Array(unknown.iter().map(|s| s.clone().into()).collect()),
+    );
     let mut model = toml::Table::new();
     model.insert("width".into(), opts.width.into());
     model.insert("thickness".into(), opts.thickness.into());
@@ -449,13 +534,39 @@ fn write_run(
     };
     let stage = staging_dir(opts)?;
     let result = (|| {
-        let toml_text = format!("tapas_version = \"{}\"\n{}", env!("CARGO_PKG_VERSION"), toml::to_string(&run).unwrap_or_default());
+        let toml_text = format!(
+            "tapas_version = \"{}\"\n{}",
+            env!("CARGO_PKG_VERSION"),
+            toml::to_string(&run).unwrap_or_default()
+        );
         atomic_write(&stage.join(RUN_TOML), toml_text.as_bytes())?;
-        let cb: Vec<_> = configs.iter().map(|c| configs_batch(c.entry.tap, &c.xyz)).collect();
-        write_table(&stage.join(schema::CONFIGS_FILE), schema::configs_schema(), &meta("configs"), &cb)?;
-        let kb: Vec<_> = configs.iter().zip(contacts).map(|(c, k)| contacts_batch(c.entry.tap, k)).collect();
-        write_table(&stage.join(schema::CONTACTS_FILE), schema::contacts_schema(), &meta("contacts"), &kb)?;
-        write_table(&stage.join(schema::TAPS_FILE), schema::taps_schema(), &meta("taps"), &[taps_batch(rows)])?;
+        let cb: Vec<_> = configs
+            .iter()
+            .map(|c| configs_batch(c.entry.tap, &c.xyz))
+            .collect();
+        write_table(
+            &stage.join(schema::CONFIGS_FILE),
+            schema::configs_schema(),
+            &meta("configs"),
+            &cb,
+        )?;
+        let kb: Vec<_> = configs
+            .iter()
+            .zip(contacts)
+            .map(|(c, k)| contacts_batch(c.entry.tap, k))
+            .collect();
+        write_table(
+            &stage.join(schema::CONTACTS_FILE),
+            schema::contacts_schema(),
+            &meta("contacts"),
+            &kb,
+        )?;
+        write_table(
+            &stage.join(schema::TAPS_FILE),
+            schema::taps_schema(),
+            &meta("taps"),
+            &[taps_batch(rows)],
+        )?;
         if opts.out.exists() {
             std::fs::remove_dir_all(&opts.out).map_err(|e| Error::io(&opts.out, e))?;
         }
@@ -478,8 +589,12 @@ fn write_run(
 fn staging_dir(opts: &ImportOptions) -> Result<PathBuf> {
     let out = &opts.out;
     if out.exists() {
-        let empty = std::fs::read_dir(out).map_err(|e| Error::io(out, e))?.next().is_none();
-        if !empty && !(opts.force && out.join(RUN_TOML).is_file()) {
+        let empty = std::fs::read_dir(out)
+            .map_err(|e| Error::io(out, e))?
+            .next()
+            .is_none();
+        let replaceable = empty || (opts.force && out.join(RUN_TOML).is_file());
+        if !replaceable {
             return Err(Error::Parameter {
                 name: "--out".into(),
                 value: out.display().to_string(),
@@ -487,7 +602,10 @@ fn staging_dir(opts: &ImportOptions) -> Result<PathBuf> {
             });
         }
     }
-    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let parent = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
     let mut name = out.file_name().map(|n| n.to_os_string()).unwrap_or_default();
     name.push(".import-tmp");

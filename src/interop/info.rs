@@ -64,7 +64,9 @@ pub struct TreeInfo {
 }
 
 fn dir_bytes(dir: &Path, recursive: bool) -> u64 {
-    let Ok(entries) = std::fs::read_dir(dir) else { return 0 };
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
     entries
         .filter_map(|e| e.ok())
         .map(|e| match e.metadata() {
@@ -99,7 +101,11 @@ fn summarize(root: &Path, dir: &Path) -> Result<RunSummary> {
     let rel = dir.strip_prefix(root).unwrap_or(dir).display().to_string();
     let info = read_run_info(dir)?;
     let table: toml::Table = info.text.parse().unwrap_or_default();
-    let imported_from = table.get("import").and_then(|i| i.get("program")).and_then(|p| p.as_str()).map(str::to_string);
+    let imported_from = table
+        .get("import")
+        .and_then(|i| i.get("program"))
+        .and_then(|p| p.as_str())
+        .map(str::to_string);
     let realization = dir
         .file_name()
         .and_then(|n| n.to_str())
@@ -123,7 +129,10 @@ fn summarize(root: &Path, dir: &Path) -> Result<RunSummary> {
     }
     let taps = Table::read(&dir.join(schema::TAPS_FILE), &schema::taps_schema())?;
     let (tap, gamma) = (taps.u32(col::TAP)?, taps.f64(col::GAMMA)?);
-    let (stat, rot) = (taps.bools(col::REACHED_STATIC)?, taps.bools(col::ROTATION_SETTLED)?);
+    let (stat, rot) = (
+        taps.bools(col::REACHED_STATIC)?,
+        taps.bools(col::ROTATION_SETTLED)?,
+    );
     for k in 0..taps.len() {
         match s.taps_per_gamma.iter_mut().find(|(g, _)| *g == gamma[k]) {
             Some((_, n)) => *n += 1,
@@ -145,7 +154,11 @@ fn summarize(root: &Path, dir: &Path) -> Result<RunSummary> {
     for file in files {
         let params = read_metadata(&dir.join(&file))
             .ok()
-            .and_then(|m| m.into_iter().find(|(k, _)| k == "tapas.stage_params").map(|(_, v)| v))
+            .and_then(|m| {
+                m.into_iter()
+                    .find(|(k, _)| k == "tapas.stage_params")
+                    .map(|(_, v)| v)
+            })
             .unwrap_or_default();
         s.stages.push(StageInfo { file, params });
     }
@@ -155,23 +168,41 @@ fn summarize(root: &Path, dir: &Path) -> Result<RunSummary> {
 /// Inspects a run directory or a campaign tree.
 pub fn inspect(root: &Path) -> Result<TreeInfo> {
     if !root.is_dir() {
-        return Err(Error::Format { path: root.to_path_buf(), what: "not a directory".into() });
+        return Err(Error::Format {
+            path: root.to_path_buf(),
+            what: "not a directory".into(),
+        });
     }
     let dirs = run_dirs(root)?;
     if dirs.is_empty() {
         return Err(Error::Format {
             path: root.to_path_buf(),
-            what: "no run found (no run.toml below it; make one with `tapas simulate` or `tapas import lammps`)".into(),
+            what:
+                "no run found (no run.toml below it; make one with `tapas simulate` or `tapas import lammps`)"
+                    .into(),
         });
     }
-    let runs = dirs.iter().map(|d| summarize(root, d)).collect::<Result<Vec<_>>>()?;
+    let runs = dirs
+        .iter()
+        .map(|d| summarize(root, d))
+        .collect::<Result<Vec<_>>>()?;
     let mut campaign_tables: Vec<String> = std::fs::read_dir(root)
         .map_err(|e| Error::io(root, e))?
         .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
-        .filter(|n| n.ends_with(".parquet") && ["realizations_", "ensemble_", "collapse_"].iter().any(|p| n.starts_with(p)))
+        .filter(|n| {
+            n.ends_with(".parquet")
+                && ["realizations_", "ensemble_", "collapse_"]
+                    .iter()
+                    .any(|p| n.starts_with(p))
+        })
         .collect();
     campaign_tables.sort();
-    Ok(TreeInfo { root: root.display().to_string(), runs, campaign_tables, bytes: dir_bytes(root, true) })
+    Ok(TreeInfo {
+        root: root.display().to_string(),
+        runs,
+        campaign_tables,
+        bytes: dir_bytes(root, true),
+    })
 }
 
 fn human(bytes: u64) -> String {
@@ -186,7 +217,11 @@ fn human(bytes: u64) -> String {
 
 fn list(v: &[u32]) -> String {
     let shown: Vec<String> = v.iter().take(8).map(u32::to_string).collect();
-    let more = if v.len() > 8 { format!(" … ({} in all)", v.len()) } else { String::new() };
+    let more = if v.len() > 8 {
+        format!(" … ({} in all)", v.len())
+    } else {
+        String::new()
+    };
     format!("{}{more}", shown.join(","))
 }
 
@@ -194,7 +229,10 @@ fn list(v: &[u32]) -> String {
 pub fn render(t: &TreeInfo) -> String {
     let mut systems: BTreeMap<(u64, usize), Vec<&RunSummary>> = BTreeMap::new();
     for r in &t.runs {
-        systems.entry((r.width.to_bits(), r.n_grains)).or_default().push(r);
+        systems
+            .entry((r.width.to_bits(), r.n_grains))
+            .or_default()
+            .push(r);
     }
     let complete = t.runs.iter().filter(|r| r.complete).count();
     let mut s = String::new();
@@ -211,20 +249,53 @@ pub fn render(t: &TreeInfo) -> String {
         let width = f64::from_bits(*w);
         let h = (*n as f64 / width * (1.0 + 1e-12)).floor();
         let reals: Vec<u32> = runs.iter().filter_map(|r| r.realization).collect();
-        let _ = writeln!(s, "L = {width}, N = {n} (h = {h}): {} run(s){}", runs.len(), if reals.is_empty() { String::new() } else { format!(", realizations {}", list(&reals)) });
+        let _ = writeln!(
+            s,
+            "L = {width}, N = {n} (h = {h}): {} run(s){}",
+            runs.len(),
+            if reals.is_empty() {
+                String::new()
+            } else {
+                format!(", realizations {}", list(&reals))
+            }
+        );
         for r in runs {
-            let from = r.imported_from.as_deref().map(|p| format!(" [imported from {p}]")).unwrap_or_default();
+            let from = r
+                .imported_from
+                .as_deref()
+                .map(|p| format!(" [imported from {p}]"))
+                .unwrap_or_default();
             if !r.complete {
-                let _ = writeln!(s, "  {}: INCOMPLETE (no taps.parquet), {}{from}", r.path, human(r.bytes));
+                let _ = writeln!(
+                    s,
+                    "  {}: INCOMPLETE (no taps.parquet), {}{from}",
+                    r.path,
+                    human(r.bytes)
+                );
                 continue;
             }
             let gammas: Vec<String> = r.taps_per_gamma.iter().map(|(g, k)| format!("{g}×{k}")).collect();
-            let _ = writeln!(s, "  {}: taps Γ×K {}; {}{from}", r.path, gammas.join(" "), human(r.bytes));
+            let _ = writeln!(
+                s,
+                "  {}: taps Γ×K {}; {}{from}",
+                r.path,
+                gammas.join(" "),
+                human(r.bytes)
+            );
             if !r.not_static.is_empty() || !r.rotation_not_settled.is_empty() {
-                let _ = writeln!(s, "    flagged: not static [{}], rotation not settled [{}]", list(&r.not_static), list(&r.rotation_not_settled));
+                let _ = writeln!(
+                    s,
+                    "    flagged: not static [{}], rotation not settled [{}]",
+                    list(&r.not_static),
+                    list(&r.rotation_not_settled)
+                );
             }
             if !r.stages.is_empty() {
-                let names: Vec<String> = r.stages.iter().map(|st| st.file.trim_end_matches(".parquet").to_string()).collect();
+                let names: Vec<String> = r
+                    .stages
+                    .iter()
+                    .map(|st| st.file.trim_end_matches(".parquet").to_string())
+                    .collect();
                 let _ = writeln!(s, "    stages: {}", names.join(" "));
             }
         }

@@ -106,7 +106,11 @@ impl<'a> Lines<'a> {
     fn expect(&mut self, what: &str) -> Result<(usize, &'a str)> {
         let last = self.last;
         self.next().ok_or_else(|| {
-            at_line(self.path, last + 1, format!("end of file where {what} was expected (truncated dump)"))
+            at_line(
+                self.path,
+                last + 1,
+                format!("end of file where {what} was expected (truncated dump)"),
+            )
         })
     }
 }
@@ -134,7 +138,11 @@ pub fn parse_frames(path: &Path, bytes: &[u8]) -> Result<Vec<Frame>> {
             continue;
         }
         if l.trim() != "ITEM: TIMESTEP" {
-            return Err(at_line(path, n, format!("`{}` where `ITEM: TIMESTEP` was expected", l.trim())));
+            return Err(at_line(
+                path,
+                n,
+                format!("`{}` where `ITEM: TIMESTEP` was expected", l.trim()),
+            ));
         }
         frames.push(parse_frame(&mut lines, n)?);
     }
@@ -209,7 +217,11 @@ fn parse_rows(
         .enumerate()
         .find(|(k, c)| columns[..*k].contains(c))
     {
-        return Err(at_line(path, header_line, format!("column `{c}` listed twice (at {k})")));
+        return Err(at_line(
+            path,
+            header_line,
+            format!("column `{c}` listed twice (at {k})"),
+        ));
     }
     let width = columns.len();
     let mut values = Vec::with_capacity(count * width);
@@ -218,9 +230,7 @@ fn parse_rows(
             return Err(at_line(
                 path,
                 lines.last + 1,
-                format!(
-                    "frame of line {start} truncated: end of file after {row} of {count} rows"
-                ),
+                format!("frame of line {start} truncated: end of file after {row} of {count} rows"),
             ));
         };
         let before = values.len();
@@ -228,18 +238,25 @@ fn parse_rows(
             if c >= width {
                 break;
             }
-            let v: f64 = t.parse().map_err(|_| {
-                at_line(path, n, format!("column `{}`: `{t}` is not a number", columns[c]))
-            })?;
+            let v: f64 = t
+                .parse()
+                .map_err(|_| at_line(path, n, format!("column `{}`: `{t}` is not a number", columns[c])))?;
             if !v.is_finite() {
-                return Err(at_line(path, n, format!("column `{}`: {t} is not finite", columns[c])));
+                return Err(at_line(
+                    path,
+                    n,
+                    format!("column `{}`: {t} is not finite", columns[c]),
+                ));
             }
             values.push(v);
         }
         let got = l.split_ascii_whitespace().count();
         if got != width || values.len() - before != width {
             let what = if l.trim_start().starts_with("ITEM:") {
-                format!("frame of line {start} truncated: `{}` after {row} of {count} rows", l.trim())
+                format!(
+                    "frame of line {start} truncated: `{}` after {row} of {count} rows",
+                    l.trim()
+                )
             } else {
                 format!("{got} values where the header (line {header_line}) has {width} columns")
             };
@@ -268,23 +285,35 @@ mod tests {
     fn reads_atoms_and_local_frames() {
         let f = parse_frames(Path::new("d.txt"), TWO_FRAMES.as_bytes()).unwrap();
         assert_eq!(f.len(), 2);
-        assert_eq!((f[0].kind, f[0].timestep, f[0].rows()), (FrameKind::Atoms, 100, 2));
+        assert_eq!(
+            (f[0].kind, f[0].timestep, f[0].rows()),
+            (FrameKind::Atoms, 100, 2)
+        );
         assert_eq!(f[0].get(1, f[0].column("x").unwrap()), 3.5);
         assert_eq!(f[0].bounds.unwrap()[2], [-1.0, 20.0]);
         assert_eq!(f[0].row_line(1), 11);
-        assert_eq!((f[1].kind, f[1].line, f[1].columns.len()), (FrameKind::Local, 12, 2));
+        assert_eq!(
+            (f[1].kind, f[1].line, f[1].columns.len()),
+            (FrameKind::Local, 12, 2)
+        );
     }
 
     #[test]
     fn errors_name_the_line() {
         let cut = &TWO_FRAMES[..TWO_FRAMES.find("1 3.5").unwrap()];
-        let e = parse_frames(Path::new("d.txt"), cut.as_bytes()).unwrap_err().to_string();
+        let e = parse_frames(Path::new("d.txt"), cut.as_bytes())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("d.txt: line 11") && e.contains("truncated"), "{e}");
         let bad = TWO_FRAMES.replace("3.5 0.55", "3.5 x");
-        let e = parse_frames(Path::new("d.txt"), bad.as_bytes()).unwrap_err().to_string();
+        let e = parse_frames(Path::new("d.txt"), bad.as_bytes())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("line 11: column `y`: `x` is not a number"), "{e}");
         let nan = TWO_FRAMES.replace("3.5 0.55", "nan 0.55");
-        let e = parse_frames(Path::new("d.txt"), nan.as_bytes()).unwrap_err().to_string();
+        let e = parse_frames(Path::new("d.txt"), nan.as_bytes())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("line 11: column `x`"), "{e}");
     }
 

@@ -47,14 +47,22 @@ pub fn read_manifest(path: &Path) -> Result<Vec<Entry>> {
             let h: Vec<String> = cells.iter().map(|c| c.to_ascii_lowercase()).collect();
             for need in ["file", "gamma", "tap"] {
                 if !h.iter().any(|c| c == need) {
-                    return Err(at_line(path, n, format!("header lacks column `{need}` (needs file, gamma, tap)")));
+                    return Err(at_line(
+                        path,
+                        n,
+                        format!("header lacks column `{need}` (needs file, gamma, tap)"),
+                    ));
                 }
             }
             header = Some(h);
             continue;
         };
         if cells.len() != h.len() {
-            return Err(at_line(path, n, format!("{} cells where the header has {}", cells.len(), h.len())));
+            return Err(at_line(
+                path,
+                n,
+                format!("{} cells where the header has {}", cells.len(), h.len()),
+            ));
         }
         let cell = |name: &str| h.iter().position(|c| c == name).map(|i| cells[i]);
         let num = |name: &str| -> Result<Option<f64>> {
@@ -70,9 +78,13 @@ pub fn read_manifest(path: &Path) -> Result<Vec<Entry>> {
         };
         let file = base.join(cell("file").unwrap_or_default());
         let tap_text = cell("tap").unwrap_or_default();
-        let tap = tap_text
-            .parse::<u32>()
-            .map_err(|_| at_line(path, n, format!("column `tap`: `{tap_text}` is not an integer ≥ 0")))?;
+        let tap = tap_text.parse::<u32>().map_err(|_| {
+            at_line(
+                path,
+                n,
+                format!("column `tap`: `{tap_text}` is not an integer ≥ 0"),
+            )
+        })?;
         let gamma = num("gamma")?.ok_or_else(|| at_line(path, n, "column `gamma` is empty"))?;
         let slot = frames.entry(file.clone()).or_insert(0);
         out.push(Entry {
@@ -139,7 +151,10 @@ impl Pattern {
                 return Err(bad("each placeholder exactly once"));
             }
         }
-        if parts.windows(2).any(|w| !matches!(w[0], Part::Literal(_)) && !matches!(w[1], Part::Literal(_))) {
+        if parts
+            .windows(2)
+            .any(|w| !matches!(w[0], Part::Literal(_)) && !matches!(w[1], Part::Literal(_)))
+        {
             return Err(bad("text between the placeholders"));
         }
         Ok(Pattern {
@@ -158,7 +173,9 @@ impl Pattern {
                 Part::Gamma | Part::Tap => {
                     // A placeholder ends where the next literal starts (the last one wherever the name does).
                     let end = match self.parts.get(k + 1) {
-                        Some(Part::Literal(l)) if k + 2 == self.parts.len() => rest.strip_suffix(l.as_str())?.len(),
+                        Some(Part::Literal(l)) if k + 2 == self.parts.len() => {
+                            rest.strip_suffix(l.as_str())?.len()
+                        }
                         Some(Part::Literal(l)) => rest.find(l.as_str())?,
                         _ => rest.len(),
                     };
@@ -219,7 +236,9 @@ impl Pattern {
 }
 
 fn file_name(p: &Path) -> String {
-    p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
+    p.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
 }
 
 /// What a LAMMPS log says about the configuration stored at one timestep.
@@ -254,12 +273,22 @@ pub fn read_log(path: &Path) -> Result<HashMap<u64, LogTap>> {
         } else {
             continue;
         };
-        let kv: HashMap<&str, &str> = rest.split_whitespace().filter_map(|t| t.split_once('=')).collect();
+        let kv: HashMap<&str, &str> = rest
+            .split_whitespace()
+            .filter_map(|t| t.split_once('='))
+            .collect();
         let int = |key: &str| -> Result<u64> {
-            let v = kv.get(key).ok_or_else(|| at_line(path, k + 1, format!("`{key}=` missing")))?;
-            v.parse().map_err(|_| at_line(path, k + 1, format!("`{key}={v}` is not an integer ≥ 0")))
+            let v = kv
+                .get(key)
+                .ok_or_else(|| at_line(path, k + 1, format!("`{key}=` missing")))?;
+            v.parse()
+                .map_err(|_| at_line(path, k + 1, format!("`{key}={v}` is not an integer ≥ 0")))
         };
-        let real = |key: &str| kv.get(key).and_then(|v| v.parse::<f64>().ok()).filter(|v| v.is_finite());
+        let real = |key: &str| {
+            kv.get(key)
+                .and_then(|v| v.parse::<f64>().ok())
+                .filter(|v| v.is_finite())
+        };
         let mut t = LogTap {
             ke_trans: real("ketr"),
             ke_rot: real("kerot"),
@@ -271,7 +300,8 @@ pub fn read_log(path: &Path) -> Result<HashMap<u64, LogTap>> {
             (t.settle_steps, t.static_steps) = (s, s);
             s
         } else {
-            let (s0, ncyc, trans, total) = (int("s0")?, int("ncyc")?, int("steps_trans")?, int("steps_total")?);
+            let (s0, ncyc, trans, total) =
+                (int("s0")?, int("ncyc")?, int("steps_trans")?, int("steps_total")?);
             t.cycle_steps = ncyc;
             t.settle_steps = total.saturating_sub(ncyc);
             t.static_steps = trans.saturating_sub(ncyc);
