@@ -565,6 +565,26 @@ fn round_trip_through_a_lammps_data_file() {
         );
     }
     assert_eq!(oa.u32(dcol::N_A).unwrap()[k], ob.u32(dcol::N_A).unwrap()[0]);
+    let phi_local = |run: &Path| -> Vec<(u32, f64)> {
+        let t = table(&run.join(schema::voronoi_file(LAYER)), schema::voronoi_schema());
+        let (tap, g, phi) = (
+            t.u32(col::TAP).unwrap(),
+            t.u32(col::GRAIN).unwrap(),
+            t.f64(dcol::PHI_LOCAL).unwrap(),
+        );
+        (0..t.len())
+            .filter(|&r| tap[r] == 1)
+            .map(|r| (g[r], phi[r]))
+            .collect()
+    };
+    let (va, vb) = (phi_local(&ours), phi_local(&back));
+    assert_eq!(va.len(), vb.len());
+    for ((ga, pa), (gb, pb)) in va.iter().zip(&vb) {
+        assert!(
+            ga == gb && (pa - pb).abs() < 1e-12,
+            "grain {ga}: φ_local {pa} vs {pb}"
+        );
+    }
     // Grain–grain contacts: the same pairs and overlaps. LAMMPS restarts at rest (a data file has no
     // velocities, no tangential history), so its normal force is the spring k_n δ alone; tapas's stored one
     // adds the damping of the residual velocities (|v| ~ 1e-3, m_eff γ_n |v| < 0.2).
@@ -613,5 +633,16 @@ fn round_trip_through_a_lammps_data_file() {
         fa.len()
     );
     assert!(spring < 1e-9 && damping < 0.2, "{spring} {damping}");
+    // info over both runs and an interrupted one (run.toml, no taps.parquet).
+    let stopped = dir.join("stopped");
+    std::fs::create_dir_all(&stopped).unwrap();
+    std::fs::copy(ours.join("run.toml"), stopped.join("run.toml")).unwrap();
+    let text = tapas(&["info", s(&dir)]);
+    assert!(text.contains("3 run(s), 2 complete, 1 incomplete"), "{text}");
+    assert!(
+        text.contains("stopped: INCOMPLETE") && text.contains("[imported from lammps]"),
+        "{text}"
+    );
+    assert!(text.contains("tapas: taps Γ×K 0×1 6×1"), "{text}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -616,3 +616,23 @@ fn staging_dir(opts: &ImportOptions) -> Result<PathBuf> {
     std::fs::create_dir_all(&stage).map_err(|e| Error::io(&stage, e))?;
     Ok(stage)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn axes_map_source_vectors_to_tapas() {
+        // LAMMPS 2D: width x, vertical y, thickness z.
+        let planar = Axes::new(1, 2).unwrap();
+        assert_eq!(planar.map([1.0, 2.0, 3.0]), [1.0, 3.0, 2.0]);
+        assert_eq!(Axes::new(2, 1).unwrap().map([1.0, 2.0, 3.0]), [1.0, 2.0, 3.0]);
+        assert!(Axes::new(2, 2).is_err());
+    }
+
+    #[test]
+    fn hive_dir_names_runs_as_campaigns_do() {
+        let d = hive_dir(Path::new("tree"), 27.3, 546, 3);
+        assert_eq!(d, PathBuf::from("tree/L=27.3/h=20/realization=3"));
+    }
+}
