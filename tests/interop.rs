@@ -249,6 +249,20 @@ fn log_lines(path: &Path) -> Vec<HashMap<String, String>> {
         .collect()
 }
 
+/// Γ of tap `tap` from the dump file names in `dir` (`cfg.G<gamma>.k<tap>.txt`).
+fn expected_gamma(dir: &Path, tap: u32) -> f64 {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .find_map(|n| {
+            n.strip_suffix(&format!(".k{tap}.txt"))?
+                .strip_prefix("cfg.G")?
+                .parse()
+                .ok()
+        })
+        .unwrap()
+}
+
 fn stages(tree: &Path) {
     tapas(&["surface", s(tree)]);
     tapas(&["layer", s(tree), "--depth", "3", "--thickness", "4"]);
@@ -294,12 +308,39 @@ fn import_and_check(dir: &Path, program: &str, log: &str, force: &dyn Fn(&[f64])
         tapas(&args);
     }
     stages(&tree);
-    let out = tapas(&["ensemble", s(&tree), "--layer", LAYER, "--k-avg", "2"]);
-    assert!(tree.join(schema::ensemble_file(LAYER)).is_file(), "{out}");
+    tapas(&["ensemble", s(&tree), "--layer", LAYER, "--k-avg", "2"]);
     let run = tree.join("L=8.3/h=12/realization=0");
     let obs = table(
         &run.join(schema::observables_file(LAYER)),
         schema::observables_schema(),
+    );
+    // The ensemble averages the two taps of each Γ of the ramp (the prepared pack is not one of them);
+    // both realizations are the same dumps, so its mean is the mean over those two configurations.
+    let ens = table(
+        &tree.join(schema::ensemble_file(LAYER)),
+        schema::ensemble_schema(),
+    );
+    let obs_taps = obs.u32(col::TAP).unwrap();
+    for (row, &g) in ens.f64(col::GAMMA).unwrap().iter().enumerate() {
+        // Two configurations in each of the two realizations.
+        assert_eq!(ens.u32("configs").unwrap()[row], 4, "Γ = {g}");
+        let taps_of_g: Vec<usize> = (0..obs.len())
+            .filter(|&k| expected_gamma(dir, obs_taps[k]) == g)
+            .collect();
+        let mean = taps_of_g
+            .iter()
+            .map(|&k| obs.f64(dcol::PHI_CONF).unwrap()[k])
+            .sum::<f64>()
+            / 2.0;
+        assert!(
+            (ens.f64(dcol::PHI_CONF).unwrap()[row] - mean).abs() < 1e-12,
+            "Γ = {g}"
+        );
+    }
+    assert_eq!(
+        ens.len(),
+        if program == "lammps" { 2 } else { 1 },
+        "one ensemble row per Γ > 0"
     );
     let taps = table(&run.join(schema::TAPS_FILE), schema::taps_schema());
     let gamma: HashMap<u32, f64> = taps

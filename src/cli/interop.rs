@@ -80,6 +80,9 @@ pub struct ImportLammpsArgs {
     /// Mean kinetic energy per grain below which a dump with velocities counts as static [m g d].
     #[arg(long, default_value_t = 1e-6)]
     pub ke_threshold: f64,
+    /// Time step of the source run (for the cycle length where the log does not give it).
+    #[arg(long, default_value_t = 1e-4)]
+    pub dt: f64,
     /// Run directory to create.
     #[arg(long, required_unless_present = "tree")]
     pub out: Option<PathBuf>,
@@ -182,6 +185,7 @@ pub(super) fn run_import(cmd: &ImportCmd) -> anyhow::Result<()> {
         axes: Axes::new(axis_index(a.vertical), axis_index(a.thickness_axis))?,
         omega,
         ke_threshold: a.ke_threshold,
+        dt: a.dt,
         out: a.out.clone().unwrap_or_default(),
         force: a.force,
     };

@@ -66,6 +66,8 @@ pub struct ImportOptions {
     pub omega: f64,
     /// Kinetic-energy threshold of the static criterion (for dumps with velocities).
     pub ke_threshold: f64,
+    /// Time step of the source run, for the cycle length 2π/(ω dt) where the log does not give it.
+    pub dt: f64,
     /// The run directory to create.
     pub out: PathBuf,
     /// Replace an existing run directory.
@@ -151,7 +153,18 @@ pub fn import(opts: &ImportOptions) -> Result<Imported> {
         None => HashMap::new(),
     };
     let rows = tap_rows(&configs, opts, &log);
-    write_run(opts, &configs, &contacts, &rows, sources, !log.is_empty())
+    let log_cycles = configs
+        .iter()
+        .filter(|c| c.entry.gamma > 0.0)
+        .all(|c| log.get(&c.timestep).is_some_and(|l| l.cycle_steps > 0));
+    write_run(
+        opts,
+        &configs,
+        &contacts,
+        &rows,
+        sources,
+        (!log.is_empty(), log_cycles),
+    )
 }
 
 /// A dump's frames, the SHA-256 of its bytes on disk and their size.
@@ -401,10 +414,16 @@ fn tap_rows(configs: &[Config], opts: &ImportOptions, log: &HashMap<u64, LogTap>
         .iter()
         .map(|c| {
             let g = c.entry.gamma;
-            let gi = gammas.iter().position(|x| *x == g).unwrap_or_else(|| {
-                gammas.push(g);
-                gammas.len() - 1
-            });
+            // As tapas numbers its own runs: the ramp's Γ values from 0 in order of appearance, and the
+            // prepared pack (Γ = 0) with index 0 too.
+            let gi = match gammas.iter().position(|x| *x == g) {
+                _ if g == 0.0 => 0,
+                Some(i) => i,
+                None => {
+                    gammas.push(g);
+                    gammas.len() - 1
+                }
+            };
             let k = in_gamma.entry(g.to_bits()).or_insert(0);
             let omega = c.entry.omega.unwrap_or(opts.omega);
             let amplitude = c
@@ -424,7 +443,7 @@ fn tap_rows(configs: &[Config], opts: &ImportOptions, log: &HashMap<u64, LogTap>
                 gamma: g,
                 amplitude,
                 omega,
-                cycle_steps: l.cycle_steps,
+                cycle_steps: cycle_steps(g, omega, opts.dt, l.cycle_steps),
                 settle_steps: l.settle_steps,
                 static_steps: l.static_steps,
                 reached_static: !known || ke_trans < opts.ke_threshold,
@@ -445,6 +464,15 @@ fn tap_rows(configs: &[Config], opts: &ImportOptions, log: &HashMap<u64, LogTap>
         .collect()
 }
 
+/// Steps of the driven cycle: the log's when it gives them, else round(2π/(ω dt)) for a tap and 0 for the
+/// prepared pack (Γ = 0), which the ensemble tells from the ramp's taps by exactly that.
+fn cycle_steps(gamma: f64, omega: f64, dt: f64, from_log: u64) -> u64 {
+    if from_log > 0 || gamma == 0.0 || !(omega > 0.0 && dt > 0.0) {
+        return from_log;
+    }
+    (2.0 * std::f64::consts::PI / (omega * dt)).round() as u64
+}
+
 /// `TREE/L=…/h=…/realization=R` for `n_grains` grains in a cell of width `width`, as campaigns name runs.
 pub fn hive_dir(tree: &Path, width: f64, n_grains: usize, realization: u32) -> PathBuf {
     let h = (n_grains as f64 / width * (1.0 + 1e-12)).floor() as u64;
@@ -454,12 +482,21 @@ pub fn hive_dir(tree: &Path, width: f64, n_grains: usize, realization: u32) -> P
 }
 
 /// What an import cannot know, and what tapas does instead; stored in run.toml and the provenance.
-fn unknowns(opts: &ImportOptions, with_log: bool, with_ke: bool, with_rot: bool) -> Vec<String> {
+fn unknowns(
+    opts: &ImportOptions,
+    with_log: bool,
+    with_log_cycles: bool,
+    with_ke: bool,
+    with_rot: bool,
+) -> Vec<String> {
     let mut v = vec![
-        "zcm_max: the flight's maximum is not in the dumps; stored equal to zcm_rest (eps_measured is then 1)".to_string(),
+        "zcm_max: the flight's maximum is not in the dumps; stored equal to zcm_rest (eps_measured is then the ratio of consecutive rest heights, not a flight)".to_string(),
     ];
     if !with_log {
-        v.push("cycle_steps, settle_steps, static_steps: no log given; stored as 0".into());
+        v.push("settle_steps, static_steps: no log given; stored as 0".into());
+    }
+    if !with_log_cycles {
+        v.push("cycle_steps: not in the log; round(2π/(ω dt)) for Γ > 0, 0 for Γ = 0".into());
     }
     if !with_ke && !with_log {
         v.push(
@@ -488,12 +525,12 @@ fn write_run(
     contacts: &[Vec<ContactRow>],
     rows: &[TapRow],
     sources: Vec<serde_json::Value>,
-    with_log: bool,
+    (with_log, with_log_cycles): (bool, bool),
 ) -> Result<Imported> {
     let n = configs[0].ids.len();
     let with_ke = configs.iter().all(|c| c.ke.is_some());
     let with_rot = configs.iter().all(|c| c.ke.is_some_and(|k| k.1.is_some()));
-    let unknown = unknowns(opts, with_log, with_ke, with_rot);
+    let unknown = unknowns(opts, with_log, with_log_cycles, with_ke, with_rot);
     let axis = |a: usize| ["x", "y", "z"][a];
     let mut import = toml::Table::new();
     import.insert("program".into(), opts.program.clone().into());
