@@ -13,7 +13,7 @@ use crate::io::run_dir::{RUN_TOML, atomic_write};
 use crate::io::schema::{self, ContactRow, TapRow, configs_batch, contacts_batch, hive, taps_batch};
 
 use super::contacts::{Field, contacts_of};
-use super::lammps_dump::{Frame, FrameKind, parse_frames, read_bytes};
+use super::lammps_dump::{Frame, FrameKind, gunzip, parse_frames};
 use super::tap_sources::{Entry, LogTap};
 
 /// Metadata key of the import's provenance (JSON: sources and checksums, importer, what is unknown).
@@ -171,12 +171,9 @@ pub fn import(opts: &ImportOptions) -> Result<Imported> {
 fn load(path: &Path) -> Result<(Vec<Frame>, String, u64)> {
     let raw = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let sha = sha256_hex(&raw);
-    let text = if raw.starts_with(&[0x1f, 0x8b]) {
-        read_bytes(path)?
-    } else {
-        raw.clone()
-    };
-    Ok((parse_frames(path, &text)?, sha, raw.len() as u64))
+    let bytes = raw.len() as u64;
+    let text = gunzip(path, raw)?;
+    Ok((parse_frames(path, &text)?, sha, bytes))
 }
 
 /// Hex SHA-256 of `bytes`.

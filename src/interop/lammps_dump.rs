@@ -70,6 +70,11 @@ pub fn at_line(path: &Path, line: usize, what: impl std::fmt::Display) -> Error 
 /// The bytes of `path`, gunzipped when the name ends in `.gz` or the content starts with the gzip magic.
 pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
     let raw = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    gunzip(path, raw)
+}
+
+/// `raw` (the bytes of `path`) gunzipped when they start with the gzip magic, else as they are.
+pub fn gunzip(path: &Path, raw: Vec<u8>) -> Result<Vec<u8>> {
     if raw.starts_with(&[0x1f, 0x8b]) {
         let mut out = Vec::new();
         flate2::read::MultiGzDecoder::new(raw.as_slice())
