@@ -1,6 +1,6 @@
 //! Malformed LAMMPS dumps given to `tapas import lammps`: each is rejected with an error naming the file
-//! and the line, and nothing is left behind; a good gzip-compressed dump imports with its checksum in the
-//! provenance and its contacts rebuilt as tapas stores them.
+//! and the line, and nothing is left behind. Good inputs too: a gzip-compressed dump imports with its
+//! checksum in the provenance and its contacts rebuilt as tapas stores them; a 2D dump maps y to vertical.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -196,5 +196,38 @@ fn a_gzip_dump_imports_with_checksum_and_contacts() {
         (px - 0.75).abs() < 1e-12 && (pz - 0.925).abs() < 1e-12,
         "{px} {pz}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_two_dimensional_dump_takes_y_as_the_vertical() {
+    let dir = tmpdir("planar");
+    std::fs::write(
+        dir.join("m.csv"),
+        format!("file,gamma,tap\n{},0,0\n", fixture("planar_2d.txt").display()),
+    )
+    .unwrap();
+    let out = dir.join("run");
+    let o = Command::new(TAPAS)
+        .args(["import", "lammps", "--manifest"])
+        .arg(dir.join("m.csv"))
+        .args([
+            "--vertical",
+            "y",
+            "--thickness-axis",
+            "z",
+            "--width",
+            "4",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let c = Table::read(&out.join(schema::CONFIGS_FILE), &schema::configs_schema()).unwrap();
+    // Atom 3 is grain 0 (ids in sorted order); LAMMPS's y is tapas's z.
+    assert_eq!(c.f64(col::X).unwrap(), &[2.0, 1.25]);
+    assert_eq!(c.f64(col::Z).unwrap(), &[1.4, 0.5]);
+    assert_eq!(c.f64(col::Y).unwrap(), &[0.0, 0.0]);
     let _ = std::fs::remove_dir_all(&dir);
 }
