@@ -7,7 +7,8 @@ use anyhow::Context;
 use clap::{Args, Subcommand, ValueEnum};
 
 use crate::interop::contacts::{LAMMPS_LAYOUT, LIGGGHTS_LAYOUT, parse_layout};
-use crate::interop::import::{Axes, ImportOptions, hive_dir, import};
+use crate::interop::import::{Axes, ImportOptions, import};
+use crate::interop::run_writer::hive_dir;
 use crate::interop::tap_sources::{Pattern, read_manifest};
 use crate::interop::{export_lammps_data, export_xyz, info};
 

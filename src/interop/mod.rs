@@ -9,4 +9,5 @@ pub mod export_xyz;
 pub mod import;
 pub mod info;
 pub mod lammps_dump;
+pub mod run_writer;
 pub mod tap_sources;
