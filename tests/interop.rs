@@ -323,7 +323,7 @@ fn import_and_check(dir: &Path, program: &str, log: &str, force: &dyn Fn(&[f64])
     let obs_taps = obs.u32(col::TAP).unwrap();
     for (row, &g) in ens.f64(col::GAMMA).unwrap().iter().enumerate() {
         // Two configurations in each of the two realizations.
-        assert_eq!(ens.u32("configs").unwrap()[row], 4, "Γ = {g}");
+        assert_eq!(ens.u32(schema::ecol::CONFIGS).unwrap()[row], 4, "Γ = {g}");
         let taps_of_g: Vec<usize> = (0..obs.len())
             .filter(|&k| expected_gamma(dir, obs_taps[k]) == g)
             .collect();
@@ -491,7 +491,10 @@ fn check_xyz_with_ase(run: &Path) {
     let configs = table(&run.join(schema::CONFIGS_FILE), schema::configs_schema());
     let (x, z) = (configs.f64(col::X).unwrap(), configs.f64(col::Z).unwrap());
     let stress = table(&run.join(schema::STRESS_FILE), schema::stress_schema());
-    let (sxx, szz) = (stress.f64("sxx").unwrap(), stress.f64("szz").unwrap());
+    let (sxx, szz) = (
+        stress.f64(dcol::SIGMA[0][0]).unwrap(),
+        stress.f64(dcol::SIGMA[2][2]).unwrap(),
+    );
     let depth = table(&run.join(schema::SURFACE_FILE), schema::surface_schema());
     let depth = depth.f64(dcol::DEPTH).unwrap();
     let groups = configs.groups(col::TAP).unwrap();

@@ -161,7 +161,11 @@ fn a_gzip_dump_imports_with_checksum_and_contacts() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let meta = read_metadata(&out.join(schema::TAPS_FILE)).unwrap();
-    let prov = &meta.iter().find(|(k, _)| k == "tapas.provenance").unwrap().1;
+    let prov = &meta
+        .iter()
+        .find(|(k, _)| k == tapas::interop::import::PROVENANCE_KEY)
+        .unwrap()
+        .1;
     let prov: serde_json::Value = serde_json::from_str(prov).unwrap();
     use sha2::Digest;
     let sha: String = sha2::Sha256::digest(&bytes)
