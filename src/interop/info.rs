@@ -282,13 +282,16 @@ pub fn render(t: &TreeInfo) -> String {
                 gammas.join(" "),
                 human(r.bytes)
             );
-            if !r.not_static.is_empty() || !r.rotation_not_settled.is_empty() {
-                let _ = writeln!(
-                    s,
-                    "    flagged: not static [{}], rotation not settled [{}]",
-                    list(&r.not_static),
-                    list(&r.rotation_not_settled)
-                );
+            let flags: Vec<String> = [
+                ("not static", &r.not_static),
+                ("rotation not settled", &r.rotation_not_settled),
+            ]
+            .iter()
+            .filter(|(_, taps)| !taps.is_empty())
+            .map(|(what, taps)| format!("{what}: taps {}", list(taps)))
+            .collect();
+            if !flags.is_empty() {
+                let _ = writeln!(s, "    flagged {}", flags.join("; "));
             }
             if !r.stages.is_empty() {
                 let names: Vec<String> = r
