@@ -25,4 +25,4 @@ pub use settings::{
     ChainVariant, LeversParams, SettleVariant, default_chains, default_settles, paper_settle_model,
     predicted_at, predicted_at_2e4,
 };
-pub use stats::{mean_se, mean_se_indep, pooled};
+pub use stats::{mean_se_autocorrelated, mean_se_indep, pooled};

@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 
 use super::measure::{Measured, Sample, SeedRun};
 use super::settings::LeversParams;
-use super::stats::{mean, mean_se, mean_se_indep, pooled_mean_se};
+use super::stats::{mean, mean_se_autocorrelated, mean_se_indep, pooled_mean_se};
 
 /// The report, as Markdown: the system, the paired settle table and the chain table, each row a lever per
 /// Γ with its cost, its speed-up and the change of ⟨φ_conf⟩, ⟨Tr Σ⟩, Δφ and ⟨z_cm⟩ against the reference.
@@ -147,7 +147,8 @@ pub fn report(p: &LeversParams, m: &Measured) -> String {
                 let var = seeds
                     .iter()
                     .map(|taps| {
-                        let (m, _) = mean_se(&taps.iter().map(|x| x.obs.phi).collect::<Vec<_>>());
+                        let (m, _) =
+                            mean_se_autocorrelated(&taps.iter().map(|x| x.obs.phi).collect::<Vec<_>>());
                         let n = taps.len() as f64;
                         taps.iter().map(|x| (x.obs.phi - m).powi(2)).sum::<f64>() / (n - 1.0)
                     })

@@ -1,10 +1,10 @@
 //! Means and standard errors of the levers report: per series corrected for the correlation of successive
 //! taps, plain for paired differences, and pooled over independent seeds.
 
-/// Stationary mean and error from independent repetitions of one series: each repetition's `mean_se`,
+/// Stationary mean and error from independent repetitions of one series: each repetition's `mean_se_autocorrelated`,
 /// pooled.
 pub(super) fn pooled_mean_se(series: impl Iterator<Item = Vec<f64>>) -> (f64, f64) {
-    pooled(&series.map(|x| mean_se(&x)).collect::<Vec<_>>())
+    pooled(&series.map(|x| mean_se_autocorrelated(&x)).collect::<Vec<_>>())
 }
 
 /// Mean and standard error pooled over independent repetitions, each given as its own (mean, SE): the
@@ -18,7 +18,7 @@ pub fn pooled(per_seed: &[(f64, f64)]) -> (f64, f64) {
 
 /// Mean and standard error of `x`, the error inflated by the lag-1 autocorrelation ρ of the sequence as
 /// sqrt((1 + ρ)/(1 − ρ)) (ρ clamped to [0, 0.9]): successive taps are not independent.
-pub fn mean_se(x: &[f64]) -> (f64, f64) {
+pub fn mean_se_autocorrelated(x: &[f64]) -> (f64, f64) {
     let n = x.len() as f64;
     if x.is_empty() {
         return (f64::NAN, f64::NAN);
@@ -62,10 +62,10 @@ mod tests {
         assert!((se - (5.0f64 / 12.0).sqrt()).abs() < 1e-15);
         // An alternating sequence has ρ < 0, clamped to 0: the plain error.
         let x = [1.0, -1.0, 1.0, -1.0, 1.0, -1.0];
-        assert_eq!(mean_se(&x).1, mean_se_indep(&x).1);
+        assert_eq!(mean_se_autocorrelated(&x).1, mean_se_indep(&x).1);
         // A slowly drifting sequence is correlated: its error is inflated.
         let y: Vec<f64> = (0..20).map(|k| (k as f64 * 0.2).sin()).collect();
-        assert!(mean_se(&y).1 > 1.5 * mean_se_indep(&y).1);
+        assert!(mean_se_autocorrelated(&y).1 > 1.5 * mean_se_indep(&y).1);
     }
 
     #[test]
