@@ -4,13 +4,13 @@
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::io::parquet::read_metadata;
-use crate::io::run_dir::{RUN_TOML, read_run_info};
+use crate::io::run_dir::{find_run_dirs, read_run_info};
 use crate::io::schema::{self, run_col};
 use crate::io::table::Table;
 
@@ -75,26 +75,6 @@ fn dir_bytes(dir: &Path, recursive: bool) -> u64 {
             _ => 0,
         })
         .sum()
-}
-
-/// Every directory holding a run.toml under `root` (a run is not searched further), sorted.
-fn run_dirs(root: &Path) -> Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        if d.join(RUN_TOML).is_file() {
-            out.push(d);
-            continue;
-        }
-        for e in std::fs::read_dir(&d).map_err(|e| Error::io(&d, e))? {
-            let p = e.map_err(|e| Error::io(&d, e))?.path();
-            if p.is_dir() {
-                stack.push(p);
-            }
-        }
-    }
-    out.sort();
-    Ok(out)
 }
 
 fn summarize(root: &Path, dir: &Path) -> Result<RunSummary> {
@@ -173,7 +153,7 @@ pub fn inspect(root: &Path) -> Result<TreeInfo> {
             what: "not a directory".into(),
         });
     }
-    let dirs = run_dirs(root)?;
+    let dirs = find_run_dirs(root)?;
     if dirs.is_empty() {
         return Err(Error::Format {
             path: root.to_path_buf(),

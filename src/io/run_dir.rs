@@ -36,10 +36,27 @@ pub fn tmp_path(path: &Path) -> PathBuf {
 
 /// Every run directory (one holding taps.parquet) under `root`, sorted; an error when there is none.
 pub fn find_runs(root: &Path) -> Result<Vec<PathBuf>> {
+    let out = dirs_holding(root, schema::TAPS_FILE)?;
+    if out.is_empty() {
+        return Err(Error::Format {
+            path: root.to_path_buf(),
+            what: "no complete run found (no taps.parquet; produce one with `tapas simulate`)".into(),
+        });
+    }
+    Ok(out)
+}
+
+/// Every run directory under `root`, complete or not (one holding run.toml), sorted; empty when none.
+pub fn find_run_dirs(root: &Path) -> Result<Vec<PathBuf>> {
+    dirs_holding(root, RUN_TOML)
+}
+
+/// Every directory under `root` holding `marker`, not searched further below, sorted.
+fn dirs_holding(root: &Path, marker: &str) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     let mut stack = vec![root.to_path_buf()];
     while let Some(d) = stack.pop() {
-        if d.join(schema::TAPS_FILE).is_file() {
+        if d.join(marker).is_file() {
             out.push(d);
             continue;
         }
@@ -50,12 +67,6 @@ pub fn find_runs(root: &Path) -> Result<Vec<PathBuf>> {
                 stack.push(p);
             }
         }
-    }
-    if out.is_empty() {
-        return Err(Error::Format {
-            path: root.to_path_buf(),
-            what: "no complete run found (no taps.parquet; produce one with `tapas simulate`)".into(),
-        });
     }
     out.sort();
     Ok(out)
