@@ -22,7 +22,7 @@ OUT ?= $(ROOT)/pipelines/runs
 # Jobs (realizations, then per-run stages) at a time: all cores unless `make -j N` or JOBS=N says otherwise.
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: demo findings findings-docs paper sample campaign analysis build bench bench-lammps clean
+.PHONY: demo findings findings-development findings-docs paper sample campaign analysis build bench bench-lammps clean
 .DELETE_ON_ERROR:
 
 # ---- what to run --------------------------------------------------------------------------------------
@@ -33,15 +33,20 @@ demo:
 	$(MAKE) -j$(JOBS) campaign CAMPAIGN=demo.toml NAME=demo DEPTH=5 THICKNESS=3 FDEPTH=3 FTHICKNESS=8 K_AVG=4 \
 	  EXTRA_LAYERS=D5_T3_M2_flat
 
-# The findings campaign (findings.toml, about 1.5–2 h on 2 cores): the paper's layers, the thickness sweep
-# of F7 and the flat layer of F8, then the report. `findings-docs` copies its report, figures and
-# campaign tables into docs/findings/.
-# Every layer keeps its grains 2 d above the base (_B2), as 2 d from the walls: where the surface of the
-# widest cell dips, the 15 d layer would otherwise reach the base.
-FINDINGS_LAYERS := D10_T1_M2_B2 D10_T2_M2_B2 D10_T5_M2_B2 D10_T8_M2_B2 D10_T3_M2_B2_flat
+# The findings' confirmation campaign (findings.toml, about 1.5 h on 2 cores): the paper's layers, the
+# thickness sweep of F7 centred where the 15 d layer is (17.5 d below the surface, so thickness is told
+# from depth) and the flat layer of F8, then the report. `findings-docs` copies its report, figures and
+# campaign tables into docs/findings/. The rules' development campaign is findings-development.toml
+# (`make findings-development`).
+# Every layer keeps its grains 2 d above the base (_B2), as 2 d from the walls.
+FINDINGS_LAYERS := D17_T1_M2_B2 D16_T3_M2_B2 D15_T5_M2_B2 D13_T9_M2_B2 D10_T3_M2_B2_flat
 findings:
 	$(MAKE) -j$(JOBS) campaign CAMPAIGN=findings.toml NAME=findings DEPTH=10 THICKNESS=3 FDEPTH=10 FTHICKNESS=15 \
-	  BASE=2 K_AVG=5 EXTRA_LAYERS="$(FINDINGS_LAYERS)"
+	  BASE=2 K_AVG=16 EXTRA_LAYERS="$(FINDINGS_LAYERS)"
+
+findings-development:
+	$(MAKE) -j$(JOBS) campaign CAMPAIGN=findings-development.toml NAME=findings-development DEPTH=10 THICKNESS=3 \
+	  FDEPTH=10 FTHICKNESS=15 BASE=2 K_AVG=5 EXTRA_LAYERS="D10_T1_M2_B2 D10_T2_M2_B2 D10_T5_M2_B2 D10_T8_M2_B2 D10_T3_M2_B2_flat"
 
 FINDINGS_FIGS := $(OUT)/findings/figures-D10_T3_M2_B2-D10_T15_M2_B2
 findings-docs:
@@ -49,7 +54,7 @@ findings-docs:
 	rm -f $(ROOT)/docs/findings/figures/*
 	cp $(FINDINGS_FIGS)/*.svg $(ROOT)/docs/findings/figures/
 	cp $(OUT)/findings/tree/*.parquet $(OUT)/findings/tree/*.txt $(ROOT)/docs/findings/tables/
-	$(TAPAS) report $(OUT)/findings/tree --layer D10_T3_M2_B2 --fluct-layer D10_T15_M2_B2 --k-avg 5 \
+	$(TAPAS) report $(OUT)/findings/tree --layer D10_T3_M2_B2 --fluct-layer D10_T15_M2_B2 --k-avg 16 \
 	  --figures $(ROOT)/docs/findings/figures --out $(ROOT)/docs/findings
 	rm -f $(ROOT)/docs/findings/figures/*.png
 

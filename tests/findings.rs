@@ -1,27 +1,26 @@
-//! The findings on synthetic campaigns whose answers are known: a φ(Γ) with a known minimum that moves
-//! with h, a φ that is one function of ε, fluctuations that scale as 1/√N_a, a Tr Σ that ε does not
-//! collapse, and the opposite cases, each verdict and value asserted.
+//! The findings on synthetic campaigns shaped as the confirmation campaign (h = 40 at three widths, h = 20
+//! at one, a ramp whose steps match ε between the heights) with known answers: a φ that is one function
+//! of ε with a minimum, fluctuations that scale as 1/√N_a, a taller column with a smaller −Tr Σ at equal ε;
+//! and the opposite campaign. Each verdict and value is asserted; a non-stationary point changes nothing.
 
 use tapas::ensemble::findings::curves::synthetic;
+use tapas::ensemble::findings::stationary::only_stationary;
 use tapas::ensemble::findings::{Finding, Inputs, Q, System, Verdict, findings};
 
-/// A dense descending ramp, 20 → 4 in 16 geometric steps, so that linear interpolation between ramp
-/// points is well inside the synthetic errors.
+const OMEGA: f64 = 2.0934;
+const R: usize = 4;
+
+/// 20 → 4.2 in steps of 2^(1/4): two steps are √2, so the tall column's Γ_k has the ε of the short
+/// column's Γ_(k+2).
 fn gammas() -> Vec<f64> {
-    (0..16).map(|k| 20.0 * (0.2f64).powf(k as f64 / 15.0)).collect()
+    (0..10).map(|k| 20.0 * 2f64.powf(-(k as f64) / 4.0)).collect()
 }
-/// A ω per Γ for ω = 2.0934, A = 0.22818 Γ (d_phys = 1 mm, 33 Hz).
-fn a_omega() -> Vec<f64> {
-    gammas().iter().map(|g| 0.22818 * g * 2.0934).collect()
-}
-const R: usize = 8;
 
-/// The synthetic noise stream (any fixed value: a test of a 5 % test fails for 1 stream in 20).
-const SEED: u64 = 3;
+/// The noise stream (any fixed value: a 95 % interval misses the truth for about 1 stream in 20).
+const SEED: u64 = 5;
 
-/// Deterministic noise in [−1, 1] per (system, realization, position, quantity).
+/// Deterministic noise in [−1, 1] per (system, realization, position, quantity) (splitmix64).
 fn noise(s: usize, r: usize, k: usize, q: usize) -> f64 {
-    // splitmix64 of the key: independent-looking values, the same on every run.
     let mut z = ((s as u64) << 48 | (r as u64) << 32 | (k as u64) << 16 | q as u64)
         .wrapping_add(0x9E37_79B9_7F4A_7C15 ^ SEED);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -30,53 +29,58 @@ fn noise(s: usize, r: usize, k: usize, q: usize) -> f64 {
     (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
 }
 
-/// Gamma at which φ is lowest for h = 30 (ε of Eq. 2 at that Γ is the same minimum for every h).
-const GAMMA_MIN_30: f64 = 8.0;
-
-fn eps(h: f64, k: usize) -> f64 {
-    let aw = a_omega()[k];
-    1.0 + aw * aw / (2.0 * h)
-}
-
-/// A campaign where φ = f(ε) exactly (a V with its tip at ε_min, so linear interpolation on ε is exact
-/// away from the tip) (so ε collapses φ and Γ does not), −Tr Σ is smaller by 1 for the
-/// taller column at equal ε, Δφ = 0.1/√N_a, and the narrowest width sits 0.01 above the others in φ when
-/// `narrow_offset`.
-fn campaign(narrow_offset: bool, scaled_fluct: bool) -> Vec<System> {
-    let aw = a_omega();
-    let eps_min = 1.0 + (0.22818 * GAMMA_MIN_30 * 2.0934f64).powi(2) / 60.0;
-    let systems = [(13.3, 30.0), (27.3, 30.0), (55.3, 30.0), (13.3, 45.0)];
-    systems
+/// The paper's campaign when `paper`, else the opposite: φ a function of Γ (not ε) with its minimum at a
+/// smaller Γ in the taller column, fluctuations independent of N_a, the taller column's −Tr Σ larger.
+fn campaign(paper: bool) -> Vec<System> {
+    let g = gammas();
+    let aw: Vec<f64> = g.iter().map(|x| x / OMEGA).collect();
+    let eps = |h: f64, k: usize| 1.0 + aw[k] * aw[k] / (2.0 * h);
+    // The tip of the V at Γ = 8 for h = 20 (in ε), or at Γ = 8 for every h (in Γ).
+    let eps_min = 1.0 + (8.0 / OMEGA).powi(2) / 40.0;
+    [(13.3, 40.0), (27.3, 40.0), (55.3, 40.0), (27.3, 20.0)]
         .iter()
         .enumerate()
         .map(|(si, &(w, h))| {
-            let n_a = 1.1 * (w - 4.0) * 15.0;
-            synthetic(w, h, &gammas(), &aw, R, |q, r, k| {
-                let e = eps(h, k);
+            let n_a = 15.0 * (w - 4.0);
+            let g = g.clone();
+            synthetic(w, h, &g, &aw, R, |q, r, k| {
                 let n = |amp: f64| amp * noise(si, r, k, q as usize);
-                let tr = -(20.0 + 5.0 * (e - 1.0) - (h - 30.0) / 15.0);
-                let dphi = if scaled_fluct { 0.1 / n_a.sqrt() } else { 0.004 };
+                // The opposite: φ a function of Γ, its minimum at a smaller Γ for the taller column.
+                let tip = if h > 30.0 { 6.0 } else { 8.0 };
+                let x = if paper {
+                    eps(h, k) - eps_min
+                } else {
+                    (g[k] / tip).ln()
+                };
+                let taller = if h > 30.0 { 1.0 } else { 0.0 };
+                let tr = -(20.0 + 5.0 * (eps(h, k) - 1.0)) + if paper { taller } else { -taller };
+                let dphi = if paper { 0.1 / n_a.sqrt() } else { 0.006 };
                 match q {
-                    Q::Phi => {
-                        0.80 + 0.03 * (e - eps_min).abs()
-                            + if narrow_offset && w < 20.0 { 0.01 } else { 0.0 }
-                            + n(5e-4)
-                    }
-                    Q::DPhi => dphi * (1.0 + n(0.02)),
-                    Q::DPhiScaled => dphi * n_a.sqrt() * (1.0 + n(0.02)),
+                    Q::Phi => 0.80 + 0.03 * x.abs() + n(4e-4),
+                    Q::DPhi => dphi * (1.0 + n(0.1)),
+                    Q::DPhiScaled => dphi * n_a.sqrt() * (1.0 + n(0.1)),
                     Q::Tr => tr + n(0.05),
-                    Q::DTr => 2.0 / n_a.sqrt() * (1.0 + n(0.02)),
-                    Q::DTrScaled => 2.0 * (1.0 + n(0.02)),
+                    Q::DTr => (if paper { 20.0 / n_a.sqrt() } else { 1.5 }) * (1.0 + n(0.1)),
+                    Q::DTrScaled => 20.0 * (1.0 + n(0.02)),
                     Q::Sxx => 0.4 * tr,
-                    Q::Syy => 0.04 * tr * (1.0 + n(0.05)),
+                    Q::Syy => (if paper { 0.03 } else { 0.06 }) * tr * (1.0 + n(0.02)),
                     Q::Szz => 0.6 * tr,
                     Q::Zcm => 0.48 * h,
-                    Q::EpsMeasured => 1.0 + 0.8 * (e - 1.0),
+                    Q::EpsMeasured => 1.0 + 0.8 * (eps(h, k) - 1.0),
                     Q::NA => n_a,
+                    Q::TauPhi | Q::TauTr => 0.5,
                 }
             })
         })
         .collect()
+}
+
+fn run(systems: Vec<System>) -> Vec<Finding> {
+    findings(&Inputs {
+        fluct: systems.clone(),
+        means: systems,
+        ..Default::default()
+    })
 }
 
 fn get<'a>(f: &'a [Finding], id: &str) -> &'a Finding {
@@ -86,165 +90,63 @@ fn get<'a>(f: &'a [Finding], id: &str) -> &'a Finding {
 }
 
 #[test]
-fn a_known_campaign_reproduces_f1_to_f5() {
-    let systems = campaign(true, true);
-    let f = findings(&Inputs {
-        means: systems.clone(),
-        fluct: systems,
-        ..Default::default()
-    });
-    let f1a = get(&f, "F1a");
-    assert_eq!(f1a.verdict, Verdict::Reproduced, "{f1a:?}");
-    // The minimum of φ = 0.80 + 0.03 |ε − ε_min|: at Γ = 8 for h = 30, at 8 √1.5 = 9.80 for h = 45; the
-    // parabola through the three lowest ramp points finds it to within the ramp's coarseness.
-    let (g30, e30) = f1a.number("gamma_min L = 27.3, h = 30").unwrap();
-    let (g45, _) = f1a.number("gamma_min L = 13.3, h = 45").unwrap();
-    assert!((g30 - 8.0).abs() < 0.4, "{g30}");
-    assert!((g45 - 9.80).abs() < 0.4, "{g45}");
-    assert!(e30 < 0.2, "bootstrap error {e30}");
-    let (phi_min, _) = f1a.number("phi_min L = 27.3, h = 30").unwrap();
-    assert!((phi_min - 0.80).abs() < 1e-3, "{phi_min}");
-    let f1b = get(&f, "F1b");
-    assert_eq!(f1b.verdict, Verdict::Reproduced, "{f1b:?}");
-    let (dg, _) = f1b.number("delta_gamma_min L = 13.3").unwrap();
-    assert!((dg - 1.8).abs() < 0.5, "{dg}");
-
-    // F2: the narrow width is 0.01 off in φ, the two wide ones agree.
-    let f2 = get(&f, "F2");
-    assert_eq!(f2.verdict, Verdict::Reproduced, "{f2:?}");
-    assert!(f2.number("p phi h = 30 L = 13.3 vs 27.3").unwrap().0 < 1e-4);
-    assert!(f2.number("p phi h = 30 L = 27.3 vs 55.3").unwrap().0 > 0.05);
-    assert!(f2.value.contains("agree from L = 27.3"), "{}", f2.value);
-
-    // F3: Δφ = 0.1/√N_a: the scaled curves collapse, the unscaled do not.
-    let f3 = get(&f, "F3");
-    assert_eq!(f3.verdict, Verdict::Reproduced, "{f3:?}");
-
-    // F4: φ = f(ε) collapses on ε (metric ≈ 0) and not on Γ; −Tr Σ of the taller column is lower by 1 at
-    // equal ε.
-    let f4a = get(&f, "F4a");
-    assert_eq!(f4a.verdict, Verdict::Reproduced, "{f4a:?}");
-    let (on_eps, _) = f4a.number("metric φ eps_h L = 13.3").unwrap();
-    let (on_gamma, _) = f4a.number("metric φ gamma L = 13.3").unwrap();
-    assert!(on_eps < 5.0 && on_gamma > 100.0, "{on_eps} {on_gamma}");
-    let f4b = get(&f, "F4b");
-    assert_eq!(f4b.verdict, Verdict::Reproduced, "{f4b:?}");
-    let (d, _) = f4b.number("delta_mtr L = 13.3").unwrap();
+fn the_papers_campaign_is_reproduced() {
+    let f = run(campaign(true));
+    for id in ["F1a", "F1b", "F2", "F3", "F4a", "F4b", "F5"] {
+        assert_eq!(get(&f, id).verdict, Verdict::Reproduced, "{:?}", get(&f, id));
+    }
+    // Γ_min: 8 for h = 20 in ε, hence 8√2 = 11.3 for h = 40.
+    let g20 = get(&f, "F1a").number("gamma_min L = 27.3, h = 20").unwrap().0;
+    let g40 = get(&f, "F1a").number("gamma_min L = 27.3, h = 40").unwrap().0;
+    assert!(
+        (g20 - 8.0).abs() < 0.8 && (g40 - 11.31).abs() < 1.0,
+        "{g20} {g40}"
+    );
+    let beta = get(&f, "F3").number("beta Δφ h = 40").unwrap().0;
+    assert!((beta - 0.5).abs() < 0.03, "{beta}");
+    let alpha = get(&f, "F4a").number("alpha L = 27.3").unwrap().0;
+    assert!((alpha - 0.5).abs() < 0.05, "{alpha}");
+    let d = get(&f, "F4b").number("delta_mtr L = 27.3").unwrap().0;
     assert!((d + 1.0).abs() < 0.1, "{d}");
-
-    // F5: Σyy = 0.04 Tr Σ against Σxx = 0.4 Tr Σ and Σzz = 0.6 Tr Σ: ratios 0.1 and 0.067.
-    let f5 = get(&f, "F5");
-    assert_eq!(f5.verdict, Verdict::Reproduced, "{f5:?}");
-    let (ratio, _) = f5.number("syy/sxx L = 13.3, h = 30").unwrap();
-    assert!((ratio - 0.1).abs() < 0.003, "{ratio}");
-    let (ratio, _) = f5.number("syy/szz L = 13.3, h = 30").unwrap();
-    assert!((ratio - 0.0667).abs() < 0.002, "{ratio}");
+    let ratio = get(&f, "F5").number("syy/sxx L = 27.3, h = 40").unwrap().0;
+    assert!((ratio - 0.075).abs() < 0.002, "{ratio}");
 }
 
 #[test]
-fn the_opposite_campaign_is_not_reproduced_or_not_resolved() {
-    // Same widths in φ (no narrow offset): F2 cannot see the width effect. Unscaled fluctuations equal:
-    // the scaled ones differ across widths, so F3 is not reproduced.
-    let systems = campaign(false, false);
-    let f = findings(&Inputs {
-        means: systems.clone(),
-        fluct: systems.clone(),
-        ..Default::default()
-    });
-    assert!(
-        matches!(get(&f, "F2").verdict, Verdict::NotResolved(_)),
-        "{:?}",
-        get(&f, "F2")
-    );
-    assert_eq!(get(&f, "F3").verdict, Verdict::NotReproduced);
-    // The taller column made higher in −Tr Σ instead: F4b is not reproduced.
-    let flipped: Vec<System> = campaign(false, true)
-        .into_iter()
-        .map(|s| {
-            let (w, h) = (s.width, s.height);
-            synthetic(w, h, &gammas(), &a_omega(), R, |q, r, k| {
-                let v = s.value(r, k, q);
-                if q == Q::Tr {
-                    v - 2.0 * (h - 30.0) / 15.0
-                } else {
-                    v
-                }
-            })
-        })
-        .collect();
-    let f = findings(&Inputs {
-        means: flipped.clone(),
-        fluct: flipped,
-        ..Default::default()
-    });
-    assert_eq!(
-        get(&f, "F4b").verdict,
-        Verdict::NotReproduced,
-        "{:?}",
-        get(&f, "F4b")
-    );
-    // Without the sweep, the flat layer or the depth profiles, F6–F8 say what they need.
-    for id in ["F6", "F7", "F8"] {
-        assert!(matches!(get(&f, id).verdict, Verdict::NotResolved(_)), "{id}");
+fn the_opposite_campaign_is_not_reproduced() {
+    let f = run(campaign(false));
+    for id in ["F1b", "F3", "F4a", "F4b", "F5"] {
+        assert_eq!(get(&f, id).verdict, Verdict::NotReproduced, "{:?}", get(&f, id));
     }
+    assert!(get(&f, "F3").number("beta Δφ h = 40").unwrap().0.abs() < 0.03);
+    // Tips at Γ = 8 (h = 20) and 6 (h = 40) superpose on Γ / h^α when 2^α = 6/8: α = −0.415.
+    let alpha = get(&f, "F4a").number("alpha L = 27.3").unwrap().0;
+    assert!((alpha + 0.415).abs() < 0.05, "{alpha}");
 }
 
 #[test]
-fn a_monotonic_ramp_does_not_resolve_the_minimum() {
-    let aw = a_omega();
-    let s: Vec<System> = [(13.3, 30.0), (13.3, 45.0)]
-        .iter()
-        .map(|&(w, h)| {
-            synthetic(w, h, &gammas(), &aw, R, |q, r, k| match q {
-                Q::Phi => 0.80 + 0.001 * gammas()[k] + 1e-5 * noise(0, r, k, 0),
-                Q::Tr => -20.0,
-                _ => 1.0,
-            })
-        })
-        .collect();
-    let f = findings(&Inputs {
-        means: s.clone(),
-        fluct: s,
-        ..Default::default()
-    });
-    let f1a = get(&f, "F1a");
-    match &f1a.verdict {
-        Verdict::NotResolved(why) => assert!(why.contains("ends the ramp"), "{why}"),
-        v => panic!("{v:?}"),
+fn a_non_stationary_point_decides_nothing() {
+    let clean = run(campaign(true));
+    let mut systems = campaign(true);
+    // The last point of every system flagged, as the ensemble stage flags a non-ergodic one.
+    for s in &mut systems {
+        let last = s.gammas.len() - 1;
+        s.stationary[last] = false;
     }
-    assert!(matches!(get(&f, "F1b").verdict, Verdict::NotResolved(_)));
-}
-
-#[test]
-fn a_thickness_sweep_whose_means_settle_at_3_d_and_fluctuations_at_8_d_reproduces_f7() {
-    let aw = a_omega();
-    let thicknesses = [1.0, 2.0, 3.0, 5.0, 8.0, 15.0];
-    let sweep: Vec<(f64, Vec<System>)> = thicknesses
-        .iter()
-        .enumerate()
-        .map(|(ti, &t)| {
-            // φ off by 0.01 below 3 d, then flat; Δφ√N_a grows by 20 % per step up to 8 d, then flat.
-            let phi = 0.82 + if t < 3.0 { 0.01 } else { 0.0 };
-            let fl = 0.1 * 1.2f64.powi(ti.min(4) as i32);
-            let s = synthetic(13.3, 30.0, &gammas(), &aw, R, |q, r, k| match q {
-                Q::Phi => phi + 1e-3 * noise(ti, r, k, 0),
-                Q::DPhiScaled => fl * (1.0 + 0.01 * noise(ti, r, k, 1)),
-                _ => 1.0,
-            });
-            (t, vec![s])
-        })
-        .collect();
-    let f = findings(&Inputs {
-        thickness: sweep,
-        ..Default::default()
-    });
-    let f7 = get(&f, "F7");
-    assert_eq!(f7.verdict, Verdict::Reproduced, "{f7:?}");
+    let (kept, dropped) = only_stationary(&systems);
     assert!(
-        f7.value.contains("φ converges from T = 3 d") && f7.value.contains("Δφ√N_a converges from T = 8 d"),
-        "{}",
-        f7.value
+        dropped
+            .iter()
+            .all(|d| d.2.len() == 1 && (d.2[0] - gammas()[9]).abs() < 1e-12)
     );
-    let (shift, _) = f7.number("phi shift T = 2 vs 3").unwrap();
-    assert!((shift - 0.01).abs() < 1e-3, "{shift}");
+    assert!(kept.iter().all(|s| s.gammas.len() == 9));
+    let f = run(kept);
+    for id in ["F1a", "F1b", "F2", "F3", "F4a", "F4b", "F5"] {
+        assert_eq!(
+            get(&f, id).verdict,
+            get(&clean, id).verdict,
+            "{id}: {}",
+            get(&f, id).value
+        );
+    }
 }

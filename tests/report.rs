@@ -26,7 +26,7 @@ fn tapas(args: &[&str]) -> String {
 }
 
 /// The sample with every stage of the report run: means D5_T3, fluctuations D3_T8, the thickness sweep
-/// D5_T{1,2,5}, the flat D5_T3; ensembles, figures and the report.
+/// centred where D3_T8 is (7 d: D6_T2, D5_T4, D4_T6), the flat D5_T3; ensembles, figures and the report.
 fn analysed_sample() -> PathBuf {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/sample/tree");
     let tree = std::env::temp_dir().join(format!("tapas-report-{}", std::process::id()));
@@ -38,9 +38,9 @@ fn analysed_sample() -> PathBuf {
     let layers = [
         ("5", "3", false),
         ("3", "8", false),
-        ("5", "1", false),
-        ("5", "2", false),
-        ("5", "5", false),
+        ("6", "2", false),
+        ("5", "4", false),
+        ("4", "6", false),
         ("5", "3", true),
     ];
     for (d, th, flat) in layers {
@@ -143,8 +143,8 @@ fn report_on_the_sample() {
     // The flat layer and the sweep hold exactly the grains a direct selection picks, tap by tap.
     for (name, d, t, flat) in [
         ("D5_T3_M2_flat", 5.0, 3.0, true),
-        ("D5_T1_M2", 5.0, 1.0, false),
-        ("D5_T5_M2", 5.0, 5.0, false),
+        ("D6_T2_M2", 6.0, 2.0, false),
+        ("D4_T6_M2", 4.0, 6.0, false),
     ] {
         let got = members(&run.join(schema::layer_file(name)));
         let want = direct(&run, 20.3, d, t, flat);
@@ -224,6 +224,30 @@ fn report_on_the_sample() {
             .any(|v| row.contains(v)),
             "{row}"
         );
+    }
+    // The stationarity section names the rules and every point its table marks non-stationary.
+    let stat = md
+        .split("## Stationarity")
+        .nth(1)
+        .expect("a stationarity section");
+    let stat = stat.split("## Relaxation").next().unwrap();
+    assert!(stat.contains("**Rules**: findings-rules 2"), "{stat}");
+    let left = stat
+        .lines()
+        .find(|l| l.starts_with("**Left out** (layer of the means)"))
+        .expect("the list of points left out");
+    let flagged: Vec<&str> = stat.lines().filter(|l| l.ends_with("| **no** |")).collect();
+    for row in &flagged {
+        let cells: Vec<&str> = row.trim_start_matches("| ").split(" | ").collect();
+        assert!(
+            left.contains(&format!("{}, Γ = {}", cells[0], cells[1])),
+            "{row} not in {left}"
+        );
+    }
+    let rows = stat.lines().filter(|l| l.starts_with("| L = ")).count();
+    assert_eq!(rows, 16, "4 systems × 4 Γ: {stat}");
+    if flagged.is_empty() {
+        assert!(left.ends_with("none."), "{left}");
     }
     let html = std::fs::read_to_string(figs.join("report.html")).unwrap();
     assert_eq!(html.matches("src=\"data:image/svg+xml;base64,").count(), 12);

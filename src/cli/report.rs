@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 
-use crate::ensemble::findings::{self, Inputs, System, depth};
+use crate::ensemble::findings::{self, Inputs, Q, System, depth, stationary};
 use crate::ensemble::report::{Context, tally, write_report};
 use crate::io::run_dir::{find_runs, read_run_info};
 use crate::io::schema;
@@ -99,7 +99,7 @@ const FIGURES: [(&str, &str); 12] = [
     ),
     (
         "thickness_sweep",
-        "φ_conf and Δφ√N_a against the layer thickness at 10 d (F7)",
+        "φ_conf and Δφ√N_a against the thickness of layers centred on one depth (F7)",
     ),
     ("flat_layer", "Surface-following against flat layer (F8)"),
 ];
@@ -144,6 +144,15 @@ fn campaign_text(systems: &[System], run_toml: &str, k_avg: u32, layer: &str, fl
     };
     let paper_factor =
         (20.0 * 100.0 / (r as f64 * f64::from(k_avg.min(taps.parse().unwrap_or(k_avg))))).sqrt();
+    // Correlated configurations count as K / 2τ_int: the projection holds only at the same τ_int, and
+    // only for stationary points (the others have no stationary mean to shrink the error of).
+    let taus: Vec<f64> = systems
+        .iter()
+        .flat_map(|s| {
+            (0..s.r()).flat_map(move |i| (0..s.gammas.len()).map(move |k| s.value(i, k, Q::TauPhi)))
+        })
+        .collect();
+    let tau = taus.iter().sum::<f64>() / taus.len().max(1) as f64;
     vec![
         format!("**Systems**: {list}."),
         format!(
@@ -160,14 +169,17 @@ fn campaign_text(systems: &[System], run_toml: &str, k_avg: u32, layer: &str, fl
         ),
         format!(
             "**Layers**: means in `{layer}`, fluctuations in `{fluct}` (D = depth of the top below the free surface, \
-             T = thickness, M = least distance from the side walls, all in d). **Errors**: standard deviation over \
-             the realizations divided by √R (R = {r}) unless a finding says otherwise; figures draw the standard \
-             deviation over realizations, as the paper's."
+             T = thickness, M = least distance from the side walls, all in d). **Errors**: each finding states its \
+             interval (Student, two one-sided tests, or percentile bootstrap over the R ≤ {r} realizations); \
+             figures draw the standard deviation over realizations, as the paper's; hollow markers are points that \
+             failed a stationarity test."
         ),
         format!(
-            "**At paper scale** (`pipelines/paper.toml`: 20 realizations, 100 configurations averaged per Γ), every \
-             standard error here shrinks by about √(20·100 / (R·K)) ≈ {paper_factor:.1}, so an effect now at z \
-             standard errors would stand at about {paper_factor:.1} z."
+            "**At paper scale** (`pipelines/paper.toml`: 20 realizations, 100 configurations averaged per Γ), the \
+             standard error of a stationary point shrinks by about √(20·100 / (R·K)) ≈ {paper_factor:.1} if the \
+             configurations there are as correlated as here (mean τ_int of φ over the windows: {tau:.2}; \
+             independent configurations have 0.5); points that are not stationary have no stationary mean, and no \
+             projection."
         ),
     ]
 }
@@ -178,33 +190,53 @@ pub fn run(a: &ReportArgs) -> anyhow::Result<()> {
     let tree = &a.path;
     let figures_dir = a.figures.clone().unwrap_or_else(|| tree.join("figures"));
     let out = a.out.clone().unwrap_or_else(|| figures_dir.clone());
-    let (means, mut notes) = findings::read_systems(tree, &a.layer)?;
-    let (fluct, n2) = findings::read_systems(tree, &a.fluct_layer)?;
+    let (means_all, mut notes) = findings::read_systems(tree, &a.layer)?;
+    let (fluct_all, n2) = findings::read_systems(tree, &a.fluct_layer)?;
     notes.extend(n2);
-    let (d, _, rest) = parse_layer(&a.layer)
+    let (means, dropped) = stationary::only_stationary(&means_all);
+    let (fluct, _) = stationary::only_stationary(&fluct_all);
+    let (_, _, rest) = parse_layer(&a.layer)
         .ok_or_else(|| anyhow::anyhow!("--layer {}: not a layer name like D10_T3_M2", a.layer))?;
+    let (fd, ft, _) = parse_layer(&a.fluct_layer).ok_or_else(|| {
+        anyhow::anyhow!(
+            "--fluct-layer {}: not a layer name like D10_T15_M2",
+            a.fluct_layer
+        )
+    })?;
+    // F7's sweep: the layers centred where the fluctuation layer is (D + T/2), thickness apart from depth.
+    let centre = fd + 0.5 * ft;
     let mut thickness = Vec::new();
     let mut flat = Vec::new();
     for name in layers_with_tables(tree)? {
         if name == format!("{}_flat", a.layer) {
-            flat = findings::read_systems(tree, &name)?.0;
+            flat = stationary::only_stationary(&findings::read_systems(tree, &name)?.0).0;
         } else if let Some((dd, t, r)) = parse_layer(&name)
-            && dd == d
+            && (dd + 0.5 * t - centre).abs() < 1e-9
             && r == rest
         {
-            thickness.push((t, findings::read_systems(tree, &name)?.0));
+            thickness.push((
+                t,
+                stationary::only_stationary(&findings::read_systems(tree, &name)?.0).0,
+            ));
         }
     }
     thickness.sort_by(|x, y| x.0.total_cmp(&y.0));
     if thickness.len() < 3 {
         notes.push(format!(
-            "thickness sweep (F7): realization tables for {} thicknesses at D = {d} ({rest}); at least 3 needed",
+            "thickness sweep (F7): realization tables for {} thicknesses centred at {centre} d ({rest}); at least 3 \
+             needed",
             thickness.len()
         ));
         thickness.clear();
     }
     let runs = find_runs(tree)?;
-    let depth = depth::read_depth_profiles(&runs, a.k_avg, a.wall_margin)?;
+    let excluded = |w: f64, h: f64| {
+        dropped
+            .iter()
+            .find(|d| d.0 == w && d.1 == h)
+            .map_or_else(Vec::new, |d| d.2.clone())
+    };
+    let depth = depth::read_depth_profiles(&runs, a.k_avg, a.wall_margin, &excluded)?;
     let roughness = depth::read_roughness(&runs, &a.layer)?;
     let inputs = Inputs {
         means,
@@ -214,6 +246,33 @@ pub fn run(a: &ReportArgs) -> anyhow::Result<()> {
         depth,
         roughness,
     };
+    let mut sections = Vec::new();
+    let (table, out_means) = stationary::stationarity_table(tree, &a.layer)?;
+    let (_, out_fluct) = stationary::stationarity_table(tree, &a.fluct_layer)?;
+    let listed = |v: &[String]| {
+        if v.is_empty() {
+            "none".to_string()
+        } else {
+            v.join("; ")
+        }
+    };
+    sections.push((
+        "Stationarity".to_string(),
+        vec![
+            format!(
+                "**Rules**: {} (src/ensemble/findings/rules.rs, docs/findings/rules.md), written on the development \
+                 campaign and fixed before this campaign's data. Points that fail a stationarity test are drawn hollow \
+                 in every figure and enter no verdict.",
+                findings::rules::VERSION
+            ),
+            format!("**Left out** (layer of the means): {}.", listed(&out_means)),
+            format!("**Left out** (fluctuation layer): {}.", listed(&out_fluct)),
+        ],
+        vec![table],
+    ));
+    if let Some(r) = stationary::relaxation_table(tree, &a.layer)? {
+        sections.push(("Relaxation".to_string(), Vec::new(), vec![r]));
+    }
     let found = findings::findings(&inputs);
     crate::plot::findings::findings_figures(
         &inputs.depth,
@@ -239,10 +298,11 @@ pub fn run(a: &ReportArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| "campaign".into());
     let ctx = Context {
         title: format!("Gago, Maza & Pugnaloni (2015) measured: the {name} campaign"),
-        campaign: campaign_text(&inputs.means, &run_toml, a.k_avg, &a.layer, &a.fluct_layer),
+        campaign: campaign_text(&means_all, &run_toml, a.k_avg, &a.layer, &a.fluct_layer),
         figures,
         figures_dir,
         notes,
+        sections,
     };
     let written = write_report(&found, &ctx, &out)?;
     for f in &found {

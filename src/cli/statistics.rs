@@ -92,6 +92,12 @@ pub(super) fn stage_ensemble(a: &EnsembleArgs) -> anyhow::Result<()> {
         "ensemble",
     )?;
     write(
+        schema::relaxation_file(&a.layer),
+        schema::relaxation_schema(),
+        out.relaxation.clone(),
+        "relaxation",
+    )?;
+    write(
         schema::collapse_file(&a.layer),
         schema::collapse_schema(),
         collapse_columns(&collapse_rows),

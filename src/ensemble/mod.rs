@@ -6,5 +6,7 @@ pub mod collapse;
 pub mod findings;
 pub mod report;
 pub mod rows;
+pub mod stationarity;
 pub mod statistics;
 pub mod summary;
+mod windows;

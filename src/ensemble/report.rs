@@ -24,6 +24,8 @@ pub struct Context {
     pub figures_dir: PathBuf,
     /// Notes from reading the inputs (left-out realizations, missing layers).
     pub notes: Vec<String>,
+    /// Sections before the findings (stationarity, relaxation): heading, paragraphs, tables.
+    pub sections: Vec<(String, Vec<String>, Vec<Detail>)>,
 }
 
 fn escape_cell(s: &str) -> String {
@@ -56,6 +58,16 @@ pub fn markdown(findings: &[Finding], ctx: &Context, md_dir: &Path) -> String {
     for p in &ctx.campaign {
         s += p;
         s += "\n\n";
+    }
+    for (heading, paragraphs, tables) in &ctx.sections {
+        let _ = writeln!(s, "## {heading}\n");
+        for p in paragraphs {
+            let _ = writeln!(s, "{p}\n");
+        }
+        for d in tables {
+            s += &md_table(d);
+            s += "\n";
+        }
     }
     s += "## Findings\n\n";
     s += "| | paper (section) | measured | value ± error | verdict |\n|---|---|---|---|---|\n";
@@ -217,6 +229,16 @@ pub fn html(findings: &[Finding], ctx: &Context) -> Result<String> {
     let _ = write!(s, "<h1>{}</h1>", html_escape(&ctx.title));
     for p in &ctx.campaign {
         let _ = write!(s, "<p>{}</p>", inline(p));
+    }
+    for (heading, paragraphs, tables) in &ctx.sections {
+        let _ = write!(s, "<h2>{}</h2>", html_escape(heading));
+        for p in paragraphs {
+            let _ = write!(s, "<p>{}</p>", inline(p));
+        }
+        for d in tables {
+            let _ = write!(s, "<p><em>{}</em></p>", inline(&d.caption));
+            s += &html_table(&d.header, &d.rows, "detail");
+        }
     }
     s += "<h2>Findings</h2><table class=\"findings\"><thead><tr><th></th><th>paper (section)</th><th>measured</th>\
           <th>value ± error</th><th>verdict</th></tr></thead><tbody>";

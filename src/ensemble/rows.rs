@@ -52,6 +52,9 @@ pub struct EnsembleRow {
     pub eps_measured: Stat,
     /// Centre-of-mass height at rest (d), for ε of Eq. 2 with h₀ = z_cm.
     pub zcm: Stat,
+    /// A stationarity test rejected this point (`ensemble::stationarity`): it is drawn hollow and
+    /// decides no verdict.
+    pub non_stationary: bool,
 }
 
 impl EnsembleRow {

@@ -13,6 +13,7 @@ use rayon::prelude::*;
 
 use crate::analysis::stages::{Columns, find_runs};
 use crate::ensemble::rows::{EnsembleRow, Stat};
+use crate::ensemble::windows;
 use crate::error::{Error, Result};
 use crate::io::run_dir::{hive_keys, read_run_info};
 use crate::io::schema::{self, ColumnData, campaign_col, hive, run_col, stage_col};
@@ -36,6 +37,8 @@ pub struct EnsembleOutput {
     pub ensemble: Columns,
     /// The ensemble table as rows (for figures and the collapse metric).
     pub rows: Vec<EnsembleRow>,
+    /// Columns of the relaxation table (taps to relax after each change of Γ).
+    pub relaxation: Columns,
     /// Guard-rail warnings: short windows, flagged taps, missing realizations.
     pub warnings: Vec<String>,
 }
@@ -192,7 +195,7 @@ pub fn ensemble(tree: &Path, p: &EnsembleParams) -> Result<EnsembleOutput> {
         .max()
         .over(&group)
         .map_err(polars_err(tree))?;
-    let taps = taps
+    let all_taps = taps
         .filter(col(run_col::CYCLE_STEPS).gt(lit(0u64)))
         .join(
             before,
@@ -200,16 +203,70 @@ pub fn ensemble(tree: &Path, p: &EnsembleParams) -> Result<EnsembleOutput> {
             keys_tap.clone(),
             JoinArgs::new(JoinType::Inner),
         )
-        .with_column((col(run_col::ZCM_MAX) / col("zcm_before")).alias(campaign_col::EPS_MEASURED))
-        .filter(
-            (col(run_col::TAP_IN_GAMMA).cast(DataType::Int64) + lit(i64::from(p.k_avg)))
-                .gt(last_in_gamma.cast(DataType::Int64)),
-        );
+        .with_column((col(run_col::ZCM_MAX) / col("zcm_before")).alias(campaign_col::EPS_MEASURED));
+    let taps = all_taps.clone().filter(
+        (col(run_col::TAP_IN_GAMMA).cast(DataType::Int64) + lit(i64::from(p.k_avg)))
+            .gt(last_in_gamma.cast(DataType::Int64)),
+    );
     let obs = scan(tree, &obs_file)?;
-    let joined = obs.join(taps, keys_tap.clone(), keys_tap, JoinArgs::new(JoinType::Inner));
+    let joined = obs.clone().join(
+        taps,
+        keys_tap.clone(),
+        keys_tap.clone(),
+        JoinArgs::new(JoinType::Inner),
+    );
+    // The window tests need each window in tap order; the relaxation needs every tap of the ramp.
+    let series = |frame: LazyFrame, extra: &[&str]| -> Result<DataFrame> {
+        let mut cols: Vec<Expr> = [hive::WIDTH, hive::HEIGHT, hive::REALIZATION, run_col::GAMMA_INDEX]
+            .iter()
+            .chain(extra)
+            .chain(campaign_col::STATIONARITY.iter())
+            .map(|c| col(*c))
+            .collect();
+        cols.push(col(run_col::TAP));
+        frame
+            .select(cols)
+            .sort(
+                [
+                    hive::WIDTH,
+                    hive::HEIGHT,
+                    hive::REALIZATION,
+                    run_col::GAMMA_INDEX,
+                    run_col::TAP,
+                ],
+                Default::default(),
+            )
+            .collect()
+            .map_err(polars_err(tree))
+    };
+    let windows = windows::realization_windows(&series(joined.clone(), &[])?, tree)?;
+    let everything = obs.join(
+        all_taps,
+        keys_tap.clone(),
+        keys_tap,
+        JoinArgs::new(JoinType::Inner),
+    );
+    let relaxation = windows::relaxation(
+        &series(everything, &[run_col::GAMMA, run_col::TAP_IN_GAMMA])?,
+        p.k_avg,
+        tree,
+    )?;
+    let window_keys = [
+        col(hive::WIDTH),
+        col(hive::HEIGHT),
+        col(hive::REALIZATION),
+        col(run_col::GAMMA_INDEX).cast(DataType::UInt32),
+    ];
     let real = joined
         .group_by(&group)
         .agg(realization_aggs())
+        .with_column(col(run_col::GAMMA_INDEX).cast(DataType::UInt32))
+        .join(
+            windows.lazy(),
+            window_keys.clone(),
+            window_keys,
+            JoinArgs::new(JoinType::Inner),
+        )
         .sort(
             [hive::WIDTH, hive::HEIGHT, hive::REALIZATION, run_col::GAMMA_INDEX],
             Default::default(),
@@ -239,11 +296,26 @@ pub fn ensemble(tree: &Path, p: &EnsembleParams) -> Result<EnsembleOutput> {
         aggs.push(col(&c).mean());
         aggs.push(col(&c).std(1).fill_null(lit(0.0)).alias(campaign_col::err(&c)));
     }
+    for q in campaign_col::STATIONARITY {
+        aggs.push(col(campaign_col::tau_int(q)).mean());
+    }
+    let tests = windows::point_tests(&real, tree)?;
+    let point_keys = [
+        col(hive::WIDTH),
+        col(hive::HEIGHT),
+        col(run_col::GAMMA_INDEX).cast(DataType::UInt32),
+    ];
     let ens = real
         .clone()
         .lazy()
         .group_by([col(hive::WIDTH), col(hive::HEIGHT), col(run_col::GAMMA_INDEX)])
         .agg(aggs)
+        .join(
+            tests.lazy(),
+            point_keys.clone(),
+            point_keys,
+            JoinArgs::new(JoinType::Inner),
+        )
         .sort(
             [hive::WIDTH, hive::HEIGHT, run_col::GAMMA_INDEX],
             Default::default(),
@@ -265,6 +337,7 @@ pub fn ensemble(tree: &Path, p: &EnsembleParams) -> Result<EnsembleOutput> {
         realizations,
         ensemble,
         rows,
+        relaxation,
         warnings,
     })
 }
@@ -503,6 +576,7 @@ pub fn ensemble_rows(columns: &Columns, schema: &arrow::datatypes::SchemaRef) ->
     let dtr_s = stat(&campaign_col::scaled(stage_col::TR_SIGMA));
     let eps = stat(&campaign_col::mean(campaign_col::EPS_MEASURED));
     let zcm = stat(&campaign_col::mean(stage_col::Z_CM));
+    let flag = get(campaign_col::STATIONARY);
     (0..w.len())
         .map(|k| EnsembleRow {
             width: w[k],
@@ -524,6 +598,7 @@ pub fn ensemble_rows(columns: &Columns, schema: &arrow::datatypes::SchemaRef) ->
             eps_eq2: e2[k],
             eps_measured: eps[k],
             zcm: zcm[k],
+            non_stationary: flag[k] == 0.0,
         })
         .collect()
 }

@@ -20,6 +20,7 @@ fn point(x: f64, v: &[f64]) -> Pt {
         y: m,
         xerr: 0.0,
         yerr: se,
+        hollow: false,
     }
 }
 
@@ -64,6 +65,7 @@ fn pressure_depth(profiles: &[DepthProfile]) -> Grid {
                         y: x,
                         xerr: 0.0,
                         yerr: 0.0,
+                        hollow: false,
                     })
                     .collect(),
             });

@@ -88,6 +88,7 @@ pub(crate) fn fig1(sys: &Systems, rows: &[EnsembleRow]) -> Grid {
                     y: h,
                     xerr: 0.0,
                     yerr: 0.0,
+                    hollow: false,
                 }],
             })
         })
@@ -279,6 +280,7 @@ pub(crate) fn eps_readings(sys: &Systems, means: &[EnsembleRow]) -> Grid {
                     y: x,
                     xerr: 0.0,
                     yerr: 0.0,
+                    hollow: false,
                 })
                 .collect(),
         }

@@ -38,9 +38,13 @@ pub enum Q {
     EpsMeasured,
     /// Mean layer population N_a.
     NA,
+    /// Integrated autocorrelation time of φ_conf over the window.
+    TauPhi,
+    /// Integrated autocorrelation time of Tr Σ over the window.
+    TauTr,
 }
 
-const ALL: [Q; 12] = [
+const ALL: [Q; 14] = [
     Q::Phi,
     Q::DPhi,
     Q::DPhiScaled,
@@ -53,6 +57,8 @@ const ALL: [Q; 12] = [
     Q::Zcm,
     Q::EpsMeasured,
     Q::NA,
+    Q::TauPhi,
+    Q::TauTr,
 ];
 
 impl Q {
@@ -71,6 +77,8 @@ impl Q {
             Q::Zcm => campaign_col::mean(stage_col::Z_CM),
             Q::EpsMeasured => campaign_col::mean(campaign_col::EPS_MEASURED),
             Q::NA => campaign_col::N_A.to_string(),
+            Q::TauPhi => campaign_col::tau_int(stage_col::PHI_CONF),
+            Q::TauTr => campaign_col::tau_int(stage_col::TR_SIGMA),
         }
     }
     /// How a report writes it.
@@ -88,6 +96,8 @@ impl Q {
             Q::Zcm => "z_cm",
             Q::EpsMeasured => "ε (measured)",
             Q::NA => "N_a",
+            Q::TauPhi => "τ_int(φ)",
+            Q::TauTr => "τ_int(Tr Σ)",
         }
     }
     fn index(self) -> usize {
@@ -135,6 +145,10 @@ pub struct System {
     pub a_omega: Vec<f64>,
     /// Realization ids, in the order of `values`.
     pub realizations: Vec<u32>,
+    /// Configurations averaged per realization at each ramp position (K).
+    pub configs: Vec<f64>,
+    /// Whether each ramp position passed the stationarity tests (the ensemble table's flag).
+    pub stationary: Vec<bool>,
     /// values[r][k][q]: realization r at ramp position k.
     values: Vec<Vec<[f64; ALL.len()]>>,
 }
@@ -172,6 +186,57 @@ impl System {
     /// Every realization index, once.
     pub fn all(&self) -> Vec<usize> {
         (0..self.r()).collect()
+    }
+    /// The mean of φ (`Q::Phi`) or Tr Σ (`Q::Tr`) at ramp position `k` with its pooled standard error and
+    /// degrees of freedom: se² = max(s²_R / R, 2τ̄ s̄²_K / (K R)), the larger of the error from the scatter
+    /// of the R realization means and the error the within-window scatter s_K (corrected for its
+    /// autocorrelation time τ̄) predicts; the degrees of freedom are those of the larger (R − 1, or
+    /// R (K − 1) / 2τ̄). Never below the realization error; far more degrees of freedom when R is small
+    /// and the point is ergodic.
+    pub fn pooled(&self, q: Q, k: usize) -> (f64, f64, f64) {
+        let (sd, tau) = match q {
+            Q::Phi => (Q::DPhi, Q::TauPhi),
+            Q::Tr => (Q::DTr, Q::TauTr),
+            _ => unreachable!("pooled errors are defined for φ and Tr Σ"),
+        };
+        let all = self.all();
+        let (m, se_r) = self.stat(q, k, &all);
+        let r = self.r() as f64;
+        let kk = self.configs[k];
+        let within = all.iter().map(|&i| self.value(i, k, sd).powi(2)).sum::<f64>() / r;
+        let g = 2.0 * all.iter().map(|&i| self.value(i, k, tau)).sum::<f64>() / r;
+        let se_k = (g * within / (kk * r)).sqrt();
+        let nu_k = r * (kk - 1.0) / g;
+        if se_r.is_finite() && se_r >= se_k {
+            (m, se_r, r - 1.0)
+        } else {
+            (m, se_k, nu_k)
+        }
+    }
+    /// The system restricted to its stationary ramp positions, and the Γ of the positions left out.
+    pub fn stationary_only(&self) -> (System, Vec<f64>) {
+        let keep: Vec<usize> = (0..self.gammas.len()).filter(|&k| self.stationary[k]).collect();
+        let dropped = (0..self.gammas.len())
+            .filter(|&k| !self.stationary[k])
+            .map(|k| self.gammas[k])
+            .collect();
+        let pick = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
+        let s = System {
+            width: self.width,
+            height: self.height,
+            n_grains: self.n_grains,
+            gammas: pick(&self.gammas),
+            a_omega: pick(&self.a_omega),
+            realizations: self.realizations.clone(),
+            configs: pick(&self.configs),
+            stationary: vec![true; keep.len()],
+            values: self
+                .values
+                .iter()
+                .map(|r| keep.iter().map(|&k| r[k]).collect())
+                .collect(),
+        };
+        (s, dropped)
     }
     /// The abscissa at ramp position `k` (ε readings from the means over `pick`).
     pub fn x(&self, axis: Axis, k: usize, pick: &[usize]) -> f64 {
@@ -212,6 +277,22 @@ pub fn read_systems(tree: &Path, layer: &str) -> Result<(Vec<System>, Vec<String
         t.f64(run_col::AMPLITUDE)?,
         t.f64(run_col::OMEGA)?,
     );
+    let configs = t.u32(campaign_col::CONFIGS)?;
+    // The stationarity flag per (h, L, Γ index), from the ensemble table of the same layer.
+    let ens_path = tree.join(schema::ensemble_file(layer));
+    let e = Table::read(&ens_path, &schema::ensemble_schema())?;
+    let flags: BTreeMap<(u64, u64, u32), bool> = (0..e.len())
+        .map(|k| -> Result<_> {
+            Ok((
+                (
+                    e.f64(hive::HEIGHT)?[k].to_bits(),
+                    e.f64(hive::WIDTH)?[k].to_bits(),
+                    e.u32(run_col::GAMMA_INDEX)?[k],
+                ),
+                e.u32(campaign_col::STATIONARY)?[k] == 1,
+            ))
+        })
+        .collect::<Result<_>>()?;
     let cols: Vec<&[f64]> = ALL.iter().map(|q| t.f64(&q.column())).collect::<Result<_>>()?;
     type Key = (u64, u64);
     let mut rows: BTreeMap<Key, BTreeMap<u32, BTreeMap<u32, usize>>> = BTreeMap::new();
@@ -242,8 +323,11 @@ pub fn read_systems(tree: &Path, layer: &str) -> Result<(Vec<System>, Vec<String
             gammas: Vec::new(),
             a_omega: Vec::new(),
             realizations: Vec::new(),
+            configs: Vec::new(),
+            stationary: Vec::new(),
             values: Vec::new(),
         };
+        let mut k_sum = vec![0.0; positions.len()];
         for (&r, m) in by_real {
             if m.len() != positions.len() {
                 notes.push(format!(
@@ -257,12 +341,25 @@ pub fn read_systems(tree: &Path, layer: &str) -> Result<(Vec<System>, Vec<String
             if s.gammas.is_empty() {
                 s.gammas = m.values().map(|&k| g[k]).collect();
                 s.a_omega = m.values().map(|&k| a[k] * o[k]).collect();
+                s.stationary = m
+                    .iter()
+                    .map(|(&p, &k)| {
+                        flags
+                            .get(&(h[k].to_bits(), w[k].to_bits(), p))
+                            .copied()
+                            .unwrap_or(false)
+                    })
+                    .collect();
+            }
+            for (j, &k) in m.values().enumerate() {
+                k_sum[j] += f64::from(configs[k]);
             }
             s.realizations.push(r);
             s.values
                 .push(m.values().map(|&k| std::array::from_fn(|q| cols[q][k])).collect());
         }
         if !s.values.is_empty() {
+            s.configs = k_sum.iter().map(|x| x / s.values.len() as f64).collect();
             systems.push(s);
         }
     }
@@ -286,6 +383,8 @@ pub fn synthetic(
         gammas: gammas.to_vec(),
         a_omega: a_omega.to_vec(),
         realizations: (0..realizations as u32).collect(),
+        configs: vec![16.0; gammas.len()],
+        stationary: vec![true; gammas.len()],
         values: (0..realizations)
             .map(|r| {
                 (0..gammas.len())

@@ -9,7 +9,8 @@ use crate::io::run_dir::hive_keys;
 use crate::io::schema::{self, run_col, stage_col};
 use crate::io::table::Table;
 
-use super::stats::{ALPHA, chi2_sf, fmt_p, mean_se, realizations_needed};
+use super::rules::{self, Outcome};
+use super::stats::{mean_se, realizations_needed, t_quantile};
 use super::{Detail, Finding, Verdict, num, pm};
 
 /// Depth bins of one run: (mean −Tr Σ, mean −Σzz, grains) per bin of 1 d.
@@ -33,7 +34,13 @@ pub fn hive_system(dir: &Path) -> Result<(f64, f64)> {
 
 /// Depth bins of one run: −Tr Σ and −Σzz per grain in the averaging windows (the last `k_avg` taps of each
 /// Γ), grains at least `wall_margin` from the side walls.
-fn run_profile(dir: &Path, width: f64, k_avg: u32, wall_margin: f64) -> Result<Vec<(f64, f64, u64)>> {
+fn run_profile(
+    dir: &Path,
+    width: f64,
+    k_avg: u32,
+    wall_margin: f64,
+    excluded: &[f64],
+) -> Result<Vec<(f64, f64, u64)>> {
     let read = |f: &str, s| Table::read(&dir.join(f), &s);
     let taps = read(schema::TAPS_FILE, schema::taps_schema())?;
     let configs = read(schema::CONFIGS_FILE, schema::configs_schema())?;
@@ -45,6 +52,7 @@ fn run_profile(dir: &Path, width: f64, k_avg: u32, wall_margin: f64) -> Result<V
         taps.u32(run_col::TAP_IN_GAMMA)?,
     );
     let cycle = taps.u64(run_col::CYCLE_STEPS)?;
+    let gamma = taps.f64(run_col::GAMMA)?;
     let last = |g: u32| {
         (0..tap.len())
             .filter(|&k| gi[k] == g)
@@ -53,7 +61,7 @@ fn run_profile(dir: &Path, width: f64, k_avg: u32, wall_margin: f64) -> Result<V
             .unwrap_or(0)
     };
     let in_window: std::collections::HashSet<u32> = (0..tap.len())
-        .filter(|&k| cycle[k] > 0 && tig[k] + k_avg > last(gi[k]))
+        .filter(|&k| cycle[k] > 0 && tig[k] + k_avg > last(gi[k]) && !excluded.contains(&gamma[k]))
         .map(|k| tap[k])
         .collect();
     for (t, name) in [(&surface, "surface"), (&stress, "stress")] {
@@ -104,11 +112,13 @@ fn run_profile(dir: &Path, width: f64, k_avg: u32, wall_margin: f64) -> Result<V
         .collect())
 }
 
-/// The depth profiles of every system of the tree whose runs have stress and surface tables.
+/// The depth profiles of every system of the tree whose runs have stress and surface tables, over the
+/// windows of the Γ that `excluded(L, h)` does not list (the non-stationary points).
 pub fn read_depth_profiles(
     runs: &[std::path::PathBuf],
     k_avg: u32,
     wall_margin: f64,
+    excluded: &dyn Fn(f64, f64) -> Vec<f64>,
 ) -> Result<Vec<DepthProfile>> {
     let mut out: Vec<DepthProfile> = Vec::new();
     for dir in runs {
@@ -116,7 +126,7 @@ pub fn read_depth_profiles(
         if !dir.join(schema::STRESS_FILE).is_file() || !dir.join(schema::SURFACE_FILE).is_file() {
             continue;
         }
-        let p = run_profile(dir, width, k_avg, wall_margin)?;
+        let p = run_profile(dir, width, k_avg, wall_margin, &excluded(width, height))?;
         match out.iter_mut().find(|d| d.width == width && d.height == height) {
             Some(d) => d.per_run.push(p),
             None => out.push(DepthProfile {
@@ -248,7 +258,7 @@ pub fn f6_pressure(profiles: &[DepthProfile]) -> Vec<Finding> {
             pm(ratio.0, ratio.1),
         ]);
     }
-    let (verdict, pooled) = f6_verdict(&ratios);
+    let verdict = f6_verdict(&ratios);
     vec![Finding {
         id: "F6",
         section: "III D",
@@ -258,7 +268,6 @@ pub fn f6_pressure(profiles: &[DepthProfile]) -> Vec<Finding> {
             .iter()
             .zip(&usable)
             .map(|(((m, se), _), p)| format!("{} (L = {}, h = {})", pm(*m, *se), p.width, p.height))
-            .chain(pooled.map(|(m, se, p)| format!("pooled {} (systems agree, p = {})", pm(m, se), fmt_p(p))))
             .collect::<Vec<_>>()
             .join("; "),
         verdict,
@@ -268,62 +277,46 @@ pub fn f6_pressure(profiles: &[DepthProfile]) -> Vec<Finding> {
             "Per grain, Σzz ≈ −(weight above per unit length) × (area per grain) = −m g × depth when the bed carries \
              its whole weight, so a −Σzz slope below 1 is the share of the weight the side walls take (Janssen)."
                 .into(),
-            "Reproduced when the deep slope is within 10 % of the near-surface slope at two standard errors, in \
-             every system or, when the systems agree with one ratio (χ² of their ratios about the weighted mean, \
-             p ≥ 0.05), in their inverse-variance weighted mean."
+            "Reproduced when every system's 90 % interval of the slope ratio (Student, R − 1 degrees of freedom) lies \
+             inside 0.9–1.1 (two one-sided tests); not reproduced when one system's 95 % interval lies outside it; \
+             systems are not pooled. Only taps at stationary Γ enter."
                 .into(),
         ],
     }]
 }
 
-/// The verdict of F6 from each system's slope ratio ((mean, standard error), realizations), and the
-/// pooled ratio (weighted mean, its standard error, the p-value of the systems' agreement) when the
-/// systems agree with one ratio and none decides alone.
-pub fn f6_verdict(ratios: &[((f64, f64), usize)]) -> (Verdict, Option<(f64, f64, f64)>) {
-    let within = |m: f64, se: f64| m - 2.0 * se >= 0.9 && m + 2.0 * se <= 1.1;
-    let beyond = |m: f64, se: f64| m + 2.0 * se < 0.9 || m - 2.0 * se > 1.1;
-    if ratios.iter().all(|&((m, se), _)| within(m, se)) {
-        return (Verdict::Reproduced, None);
-    }
-    if ratios.iter().any(|&((m, se), _)| beyond(m, se)) {
-        return (Verdict::NotReproduced, None);
-    }
-    // Inverse-variance weighted mean over the systems, and the χ² of the systems about it (k − 1 dof).
-    let weights: Vec<f64> = ratios.iter().map(|&((_, se), _)| 1.0 / (se * se)).collect();
-    let total: f64 = weights.iter().sum();
-    let mean = ratios
-        .iter()
-        .zip(&weights)
-        .map(|(&((m, _), _), w)| w * m)
-        .sum::<f64>()
-        / total;
-    let se = total.sqrt().recip();
-    let chi2: f64 = ratios
-        .iter()
-        .zip(&weights)
-        .map(|(&((m, _), _), w)| w * (m - mean).powi(2))
-        .sum();
-    let agree = if ratios.len() > 1 {
-        chi2_sf(chi2, ratios.len() - 1)
-    } else {
-        0.0
+/// The verdict of F6 from each system's slope ratio ((mean, standard error), realizations), per system
+/// and without pooling (the walls' share of the weight differs between widths): reproduced when every
+/// system's 90 % interval (two one-sided tests) lies inside 1 ± [`rules::F6_MARGIN`], not reproduced when
+/// one system's 95 % interval lies outside it.
+pub fn f6_verdict(ratios: &[((f64, f64), usize)]) -> Verdict {
+    let (a, b) = (1.0 - rules::F6_MARGIN, 1.0 + rules::F6_MARGIN);
+    let interval = |m: f64, se: f64, r: usize, level: f64| {
+        let t = t_quantile(level, r as f64 - 1.0);
+        (m - t * se, m + t * se)
     };
-    if ratios.len() > 1 && mean.is_finite() && se.is_finite() && agree >= ALPHA {
-        if within(mean, se) {
-            return (Verdict::Reproduced, Some((mean, se, agree)));
-        }
-        if beyond(mean, se) {
-            return (Verdict::NotReproduced, Some((mean, se, agree)));
-        }
-    }
-    let ((m, se1), r) = ratios[0];
-    (
+    let equivalent = ratios.iter().all(|&((m, se), r)| {
+        let (lo, hi) = interval(m, se, r, rules::LEVEL);
+        rules::inside(lo, hi, a, b) == Outcome::Inside
+    });
+    let beyond = ratios.iter().any(|&((m, se), r)| {
+        let (lo, hi) = interval(m, se, r, 0.5 * rules::LEVEL);
+        rules::inside(lo, hi, a, b) == Outcome::Outside
+    });
+    if ratios.is_empty() {
+        Verdict::NotResolved("no system".into())
+    } else if equivalent {
+        Verdict::Reproduced
+    } else if beyond {
+        Verdict::NotReproduced
+    } else {
+        let ((m, se1), r) = ratios[0];
         Verdict::NotResolved(format!(
-            "the slope ratio's error reaches past ±10 %; about {} realizations would bound it",
+            "a slope ratio's interval reaches past ±{} %; about {} realizations would bound it",
+            100.0 * rules::F6_MARGIN,
             realizations_needed((1.0 - m).abs().max(0.05) / se1, r)
-        )),
-        None,
-    )
+        ))
+    }
 }
 
 #[cfg(test)]
@@ -331,31 +324,25 @@ mod tests {
     use super::*;
 
     #[test]
-    fn f6_pools_systems_that_agree_and_no_others() {
-        // The findings campaign's four slope ratios: none bounded alone, consistent with one ratio.
+    fn f6_decides_per_system_without_pooling() {
+        // t₀.₉₅(7) = 1.895: 1.0 ± 0.038 and 1.02 ± 0.057 lie inside 0.9–1.1.
+        assert_eq!(
+            f6_verdict(&[((1.0, 0.02), 8), ((1.02, 0.03), 8)]),
+            Verdict::Reproduced
+        );
+        // t₀.₉₇₅(7) = 2.365: 1.3 ± 0.118 lies above 1.1.
+        assert_eq!(
+            f6_verdict(&[((1.3, 0.05), 8), ((1.0, 0.02), 8)]),
+            Verdict::NotReproduced
+        );
+        // The development campaign's ratios: consistent with one value, yet none bounded alone; without
+        // pooling they stay open.
         let measured = [
             ((0.97, 0.06), 8),
             ((1.07, 0.06), 5),
             ((1.09, 0.09), 4),
             ((0.99, 0.05), 8),
         ];
-        let (verdict, pooled) = f6_verdict(&measured);
-        let (m, se, p) = pooled.expect("pooled");
-        // Weights 1/se²: 277.8, 277.8, 123.5, 400 → mean 1.01689, se = 1/√1079 = 0.03044.
-        assert!((m - 1.016888).abs() < 1e-5, "{m}");
-        assert!((se - 0.030443).abs() < 1e-5, "{se}");
-        // χ² = 2.343 on 3 dof: p = erfc(√(χ²/2)) + √(2χ²/π) e^(−χ²/2).
-        assert!((p - 0.504262).abs() < 1e-4, "{p}");
-        assert_eq!(verdict, Verdict::Reproduced);
-        // Each bounded alone: no pooling needed.
-        let tight = [((1.0, 0.02), 8), ((1.02, 0.03), 8)];
-        assert_eq!(f6_verdict(&tight), (Verdict::Reproduced, None));
-        // One system outside ±10 % at two standard errors.
-        let off = [((1.3, 0.05), 8), ((1.0, 0.08), 8)];
-        assert_eq!(f6_verdict(&off), (Verdict::NotReproduced, None));
-        // Straddling and mutually inconsistent (χ² = 16 on 1 dof): not pooled, not resolved.
-        let split = [((0.9, 0.05), 8), ((1.1, 0.05), 8)];
-        let (v, pooled) = f6_verdict(&split);
-        assert!(matches!(v, Verdict::NotResolved(_)) && pooled.is_none(), "{v:?}");
+        assert!(matches!(f6_verdict(&measured), Verdict::NotResolved(_)));
     }
 }

@@ -1,8 +1,8 @@
-//! F1 (Sec. IV A): φ(Γ) is non-monotonic and its minimum moves to larger Γ for taller columns; F4
-//! (Sec. V, Fig. 8): ε of Eq. 2 collapses φ across heights better than Γ, but not Tr Σ at low ε.
+//! F1 (Sec. IV A): φ(Γ) is non-monotonic and its minimum moves to larger Γ for taller columns.
 
-use super::stats::{Chi2, Z_RESOLVED, bootstrap_indices, needs, realizations_needed, std_dev};
-use super::{Axis, Curve, Detail, Finding, Q, System, Verdict, group_by, num, pm};
+use super::rules::LEVEL;
+use super::stats::{Z_RESOLVED, bootstrap_indices, needs, quantile, realizations_needed, std_dev};
+use super::{Axis, Detail, Finding, Q, System, Verdict, group_by, num, pm};
 
 /// Bootstrap resamples per estimate.
 const BOOTSTRAP: usize = 2000;
@@ -47,6 +47,10 @@ fn minimum(s: &System, pick: &[usize]) -> (f64, f64, bool, usize) {
 /// realizations), and whether the minimum is resolved: inside the ramp with both sides higher by at least
 /// two standard errors.
 struct Minimum {
+    /// Γ_min of each bootstrap resample (for percentile intervals of differences).
+    boot_gamma: Vec<f64>,
+    /// Every consecutive step of φ(Γ) resolved (≥ 2σ) and of one sign: a monotonic curve.
+    monotonic: bool,
     gamma: (f64, f64),
     phi: (f64, f64),
     interior: bool,
@@ -73,7 +77,14 @@ fn measure_minimum(s: &System, seed: u64) -> Minimum {
             .map(|j| (c.y[j] - c.y[k]) / (c.se[j].powi(2) + c.se[k].powi(2)).sqrt())
             .fold(f64::NAN, f64::max)
     };
+    let steps: Vec<f64> = (1..c.y.len())
+        .map(|j| (c.y[j] - c.y[j - 1]) / (c.se[j].powi(2) + c.se[j - 1].powi(2)).sqrt())
+        .collect();
+    let monotonic = steps.len() >= 2
+        && (steps.iter().all(|&z| z >= Z_RESOLVED) || steps.iter().all(|&z| z <= -Z_RESOLVED));
     Minimum {
+        boot_gamma: gs.clone(),
+        monotonic,
         gamma: (g, std_dev(&gs)),
         phi: (p, std_dev(&ps)),
         interior,
@@ -144,8 +155,16 @@ pub fn f1_minimum(systems: &[System]) -> Vec<Finding> {
         ]);
     }
     let n = systems.len();
+    let monotonic: Vec<String> = systems
+        .iter()
+        .zip(&mins)
+        .filter(|(_, m)| m.monotonic)
+        .map(|(s, _)| s.name())
+        .collect();
     let verdict_a = if resolved == n {
         Verdict::Reproduced
+    } else if !monotonic.is_empty() {
+        Verdict::NotReproduced
     } else if !ends.is_empty() {
         Verdict::NotResolved(format!(
             "the minimum ends the ramp for {}: extend the ramp past it",
@@ -172,19 +191,33 @@ pub fn f1_minimum(systems: &[System]) -> Vec<Finding> {
         verdict: verdict_a,
         details: vec![d],
         numbers: std::mem::take(&mut numbers),
-        notes: vec![format!(
-            "Γ_min and φ_min errors: standard deviation of {BOOTSTRAP} bootstrap resamples of the realizations."
-        )],
+        notes: vec![
+            format!(
+                "Γ_min and φ_min errors: standard deviation of {BOOTSTRAP} bootstrap resamples of the realizations."
+            ),
+            "Reproduced when every system has its lowest stationary point inside the ramp with both sides higher \
+             by ≥ 2 standard errors; not reproduced when some system's φ(Γ) is monotonic with every step resolved \
+             (≥ 2σ); otherwise not resolved."
+                .into(),
+        ],
     };
 
     let mut d = Detail {
         caption: "Γ_min of the taller minus the shorter column at each width".into(),
-        header: ["width", "heights", "Γ_min (short → tall)", "ΔΓ_min", "z"]
-            .map(String::from)
-            .to_vec(),
+        header: [
+            "width",
+            "heights",
+            "Γ_min (short → tall)",
+            "ΔΓ_min",
+            "z",
+            "95 % interval",
+        ]
+        .map(String::from)
+        .to_vec(),
         rows: Vec::new(),
     };
     let mut zs = Vec::new();
+    let mut intervals: Vec<(f64, f64)> = Vec::new();
     let mut r_min = usize::MAX;
     for group in group_by(systems, false) {
         if group.len() < 2 {
@@ -195,11 +228,23 @@ pub fn f1_minimum(systems: &[System]) -> Vec<Finding> {
             let (a, b) = (&mins[idx(pair[0])], &mins[idx(pair[1])]);
             let diff = b.gamma.0 - a.gamma.0;
             let err = (a.gamma.1.powi(2) + b.gamma.1.powi(2)).sqrt();
+            let boots: Vec<f64> = a
+                .boot_gamma
+                .iter()
+                .zip(&b.boot_gamma)
+                .map(|(x, y)| y - x)
+                .collect();
+            let (lo, hi) = if a.interior && b.interior {
+                (quantile(&boots, 0.5 * LEVEL), quantile(&boots, 1.0 - 0.5 * LEVEL))
+            } else {
+                (f64::NAN, f64::NAN)
+            };
             let z = if a.interior && b.interior {
                 diff / err
             } else {
                 f64::NAN
             };
+            intervals.push((lo, hi));
             r_min = r_min.min(pair[0].r().min(pair[1].r()));
             zs.push(z);
             numbers.push((format!("delta_gamma_min L = {}", pair[0].width), diff, err));
@@ -209,16 +254,17 @@ pub fn f1_minimum(systems: &[System]) -> Vec<Finding> {
                 format!("{} → {}", num(a.gamma.0, 2), num(b.gamma.0, 2)),
                 pm(diff, err),
                 num(z, 1),
+                format!("[{}, {}]", num(lo, 2), num(hi, 2)),
             ]);
         }
     }
     let verdict_b = if zs.is_empty() {
         Verdict::NotResolved("needs two heights at one width".into())
     } else if zs.iter().any(|z| z.is_nan()) {
-        Verdict::NotResolved("a minimum ends the ramp: extend the ramp".into())
-    } else if zs.iter().all(|&z| z >= Z_RESOLVED) {
+        Verdict::NotResolved("a minimum ends the stationary ramp: extend the ramp".into())
+    } else if intervals.iter().all(|&(lo, _)| lo > 0.0) {
         Verdict::Reproduced
-    } else if zs.iter().any(|&z| z <= -Z_RESOLVED) {
+    } else if intervals.iter().any(|&(_, hi)| hi < 0.0) {
         Verdict::NotReproduced
     } else {
         let z = zs.iter().copied().fold(f64::MAX, f64::min);
@@ -242,256 +288,13 @@ pub fn f1_minimum(systems: &[System]) -> Vec<Finding> {
         verdict: verdict_b,
         details: vec![d],
         numbers: std::mem::take(&mut numbers),
-        notes: Vec::new(),
-    };
-    vec![f1a, f1b]
-}
-
-/// Linear interpolation of a curve (points sorted by x) at `x` inside its range: (value, error).
-fn interpolate(pts: &[(f64, f64, f64)], x: f64) -> Option<(f64, f64)> {
-    let (lo, hi) = (pts.first()?.0, pts.last()?.0);
-    if !(lo..=hi).contains(&x) {
-        return None;
-    }
-    let k = pts.partition_point(|p| p.0 < x).clamp(1, pts.len() - 1);
-    let (a, b) = (pts[k - 1], pts[k]);
-    if b.0 == a.0 {
-        return Some((0.5 * (a.1 + b.1), 0.5 * (a.2 + b.2)));
-    }
-    let t = (x - a.0) / (b.0 - a.0);
-    Some((a.1 + t * (b.1 - a.1), a.2 + t * (b.2 - a.2)))
-}
-
-fn sorted(c: &Curve) -> Vec<(f64, f64, f64)> {
-    let mut p: Vec<(f64, f64, f64)> = (0..c.x.len()).map(|k| (c.x[k], c.y[k], c.se[k])).collect();
-    p.sort_by(|a, b| a.0.total_cmp(&b.0));
-    p
-}
-
-/// The collapse metric of curves on one axis: χ² per point of every curve's points against every other
-/// curve interpolated there (inside its range), in units of the combined standard error. About 1 when the
-/// curves are one curve within their errors; larger the more they are apart.
-pub fn collapse_metric(curves: &[Curve]) -> Chi2 {
-    let pts: Vec<Vec<(f64, f64, f64)>> = curves.iter().map(sorted).collect();
-    let mut terms = Vec::new();
-    for (i, a) in pts.iter().enumerate() {
-        for (j, b) in pts.iter().enumerate() {
-            if i == j {
-                continue;
-            }
-            for &(x, y, se) in a {
-                if let Some((yb, seb)) = interpolate(b, x) {
-                    terms.push((y - yb, (se * se + seb * seb).sqrt()));
-                }
-            }
-        }
-    }
-    Chi2::of(terms)
-}
-
-/// χ²/dof of the collapse metric of `q` on `axis` for the systems with the realizations `picks[i]`.
-fn metric(group: &[&System], picks: &[Vec<usize>], q: Q, axis: Axis) -> f64 {
-    let curves: Vec<Curve> = group
-        .iter()
-        .zip(picks)
-        .map(|(s, p)| s.curve(q, axis, p))
-        .collect();
-    let c = collapse_metric(&curves);
-    c.chi2 / c.dof as f64
-}
-
-const F4A: &str = "ε of Eq. 2 collapses φ of columns of different height better than Γ does (Fig. 8a)";
-const F4B: &str = "ε does not collapse Tr Σ at low ε: taller columns give a smaller −Tr Σ (Fig. 8b)";
-
-const EPS_AXES: [Axis; 3] = [Axis::EpsNominal, Axis::EpsRest, Axis::EpsMeasured];
-
-/// F4 of the report: (a) the collapse of φ on ε against Γ, (b) the sign of the Tr Σ difference at the
-/// lowest common ε.
-pub fn f4_epsilon(systems: &[System]) -> Vec<Finding> {
-    let groups: Vec<Vec<&System>> = group_by(systems, false)
-        .into_iter()
-        .filter(|g| g.len() >= 2)
-        .collect();
-    if groups.is_empty() {
-        let why = "needs two heights at one width".to_string();
-        return vec![
-            Finding::unresolved("F4a", "V", F4A, why.clone()),
-            Finding::unresolved("F4b", "V", F4B, why),
-        ];
-    }
-    let mut d = Detail {
-        caption:
-            "Collapse metric χ²/point of the h-curves (≈ 1: one curve within errors), bootstrap errors; \
-                  gain = metric on Γ − metric on ε (paired bootstrap)"
-                .into(),
-        header: [
-            "width",
-            "heights",
-            "observable",
-            "on Γ",
-            "ε (h₀ = h)",
-            "ε (h₀ = z_cm)",
-            "ε measured",
-            "gain (h₀ = h)",
-        ]
-        .map(String::from)
-        .to_vec(),
-        rows: Vec::new(),
-    };
-    let mut gains_phi = Vec::new();
-    let mut numbers = Vec::new();
-    let mut r_min = usize::MAX;
-    for (gi, group) in groups.iter().enumerate() {
-        let full: Vec<Vec<usize>> = group.iter().map(|s| s.all()).collect();
-        r_min = r_min.min(group.iter().map(|s| s.r()).min().unwrap_or(0));
-        let boots: Vec<Vec<Vec<usize>>> = group
-            .iter()
-            .enumerate()
-            .map(|(k, s)| bootstrap_indices(s.r(), BOOTSTRAP, 4000 + 100 * gi as u64 + k as u64))
-            .collect();
-        for q in [Q::Phi, Q::Tr] {
-            let mut cells = vec![
-                format!("L = {}", group[0].width),
-                group
-                    .iter()
-                    .map(|s| s.height.to_string())
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                q.symbol().to_string(),
-            ];
-            let mut per_axis = Vec::new();
-            for axis in [Axis::Gamma].into_iter().chain(EPS_AXES) {
-                let m = metric(group, &full, q, axis);
-                let bs: Vec<f64> = (0..BOOTSTRAP)
-                    .map(|b| {
-                        let picks: Vec<Vec<usize>> = boots.iter().map(|s| s[b].clone()).collect();
-                        metric(group, &picks, q, axis)
-                    })
-                    .collect();
-                per_axis.push((m, bs));
-            }
-            for ((m, bs), axis) in per_axis.iter().zip(["gamma", "eps_h", "eps_zcm", "eps_measured"]) {
-                cells.push(pm(*m, std_dev(bs)));
-                let name = format!("metric {} {axis} L = {}", q.symbol(), group[0].width);
-                numbers.push((name, *m, std_dev(bs)));
-            }
-            let gain: Vec<f64> = per_axis[0]
-                .1
-                .iter()
-                .zip(&per_axis[1].1)
-                .map(|(g, e)| g - e)
-                .collect();
-            let (gm, ge) = (per_axis[0].0 - per_axis[1].0, std_dev(&gain));
-            cells.push(pm(gm, ge));
-            if q == Q::Phi {
-                gains_phi.push((gm, ge));
-            }
-            numbers.push((format!("gain {} L = {}", q.symbol(), group[0].width), gm, ge));
-            d.rows.push(cells);
-        }
-    }
-    let z: Vec<f64> = gains_phi
-        .iter()
-        .map(|(g, e)| if *e > 0.0 { g / e } else { f64::NAN })
-        .collect();
-    let verdict_a = if z.iter().any(|z| !z.is_finite()) {
-        Verdict::NotResolved("too few realizations for a bootstrap error of the collapse metric".into())
-    } else if z.iter().all(|&z| z >= Z_RESOLVED) {
-        Verdict::Reproduced
-    } else if z.iter().any(|&z| z <= -Z_RESOLVED) {
-        Verdict::NotReproduced
-    } else {
-        let zmin = z.iter().copied().fold(f64::MAX, f64::min);
-        Verdict::NotResolved(needs(zmin, r_min, "gain"))
-    };
-    let f4a = Finding {
-        id: "F4a",
-        section: "V",
-        claim: F4A,
-        measured: "collapse metric of φ across heights on Γ minus on ε (Eq. 2, h₀ = h)".into(),
-        value: gains_phi.iter().map(|(g, e)| format!("gain {}", pm(*g, *e))).collect::<Vec<_>>().join("; "),
-        verdict: verdict_a,
-        details: vec![d],
-        numbers: std::mem::take(&mut numbers),
         notes: vec![
-            "The metric compares each curve's points with every other curve linearly interpolated there, \
-             inside its range; its error is the standard deviation of a bootstrap over realizations."
-                .into(),
-            "Verdicts use ε of Eq. 2 with h₀ = the nominal h (the paper's reading); the other readings are shown."
+            "Reproduced when the 95 % percentile bootstrap interval of ΔΓ_min lies above 0 at every width; not \
+             reproduced when it lies below 0 at one; otherwise not resolved."
                 .into(),
         ],
     };
-
-    // (b) the sign of −Tr Σ(tall) + Tr Σ(short) at the lowest ε both curves reach.
-    let mut d = Detail {
-        caption: "−Tr Σ at the lowest common ε (Eq. 2, h₀ = h), taller minus shorter".into(),
-        header: [
-            "width",
-            "heights",
-            "ε",
-            "−Tr Σ (short)",
-            "−Tr Σ (tall)",
-            "difference",
-            "z",
-        ]
-        .map(String::from)
-        .to_vec(),
-        rows: Vec::new(),
-    };
-    let mut zs = Vec::new();
-    for group in &groups {
-        for pair in group.windows(2) {
-            let c: Vec<Vec<(f64, f64, f64)>> = pair
-                .iter()
-                .map(|s| sorted(&s.curve(Q::Tr, Axis::EpsNominal, &s.all())))
-                .collect();
-            let lo = c.iter().map(|p| p[0].0).fold(f64::MIN, f64::max);
-            let (Some(a), Some(b)) = (interpolate(&c[0], lo), interpolate(&c[1], lo)) else {
-                continue;
-            };
-            // −Tr Σ: the compressive magnitude the paper plots.
-            let diff = -b.0 + a.0;
-            let err = (a.1 * a.1 + b.1 * b.1).sqrt();
-            zs.push(diff / err);
-            numbers.push((format!("delta_mtr L = {}", pair[0].width), diff, err));
-            d.rows.push(vec![
-                format!("L = {}", pair[0].width),
-                format!("{} → {}", pair[0].height, pair[1].height),
-                num(lo, 4),
-                pm(-a.0, a.1),
-                pm(-b.0, b.1),
-                pm(diff, err),
-                num(diff / err, 1),
-            ]);
-        }
-    }
-    let verdict_b = if zs.is_empty() {
-        Verdict::NotResolved("the curves do not overlap in ε".into())
-    } else if zs.iter().all(|&z| z <= -Z_RESOLVED) {
-        Verdict::Reproduced
-    } else if zs.iter().any(|&z| z >= Z_RESOLVED) {
-        Verdict::NotReproduced
-    } else {
-        let z = zs.iter().copied().fold(f64::MIN, f64::max);
-        Verdict::NotResolved(needs(z, r_min, "difference"))
-    };
-    let value = d
-        .rows
-        .iter()
-        .map(|r| format!("Δ(−Tr Σ) = {} (z = {})", r[5], r[6]))
-        .collect::<Vec<_>>();
-    let f4b = Finding {
-        id: "F4b",
-        section: "V",
-        claim: F4B,
-        measured: "−Tr Σ(tall) − (−Tr Σ(short)) at the lowest common ε".into(),
-        value: value.join("; "),
-        verdict: verdict_b,
-        details: vec![d],
-        numbers: std::mem::take(&mut numbers),
-        notes: Vec::new(),
-    };
-    vec![f4a, f4b]
+    vec![f1a, f1b]
 }
 
 #[cfg(test)]
@@ -503,15 +306,5 @@ mod tests {
         let f = |x: f64| 0.8 + 0.002 * (x - 7.3) * (x - 7.3);
         let (x, y) = vertex([(6.0, f(6.0)), (8.0, f(8.0)), (11.0, f(11.0))]);
         assert!((x - 7.3).abs() < 1e-9 && (y - 0.8).abs() < 1e-12, "{x} {y}");
-    }
-
-    #[test]
-    fn identical_curves_have_zero_metric() {
-        let c = Curve {
-            x: vec![1.0, 2.0, 3.0],
-            y: vec![0.8, 0.81, 0.83],
-            se: vec![0.001; 3],
-        };
-        assert_eq!(collapse_metric(&[c.clone(), c]).chi2, 0.0);
     }
 }

@@ -2,14 +2,17 @@
 //! claim of the paper (by section) as a number with its error and a verdict — reproduced, not
 //! reproduced, or not resolved at this size (with what would resolve it).
 //!
-//! Errors are standard errors over realizations (standard deviation over the R realizations / √R) unless
-//! a finding says otherwise; differences between curves are judged by χ² tests at the 5 % level and
-//! single differences at two standard errors ([`stats::ALPHA`], [`stats::Z_RESOLVED`]).
+//! Every rule, threshold and its version are in [`rules`]; only points that pass the stationarity tests
+//! enter ([`stationary`]). Errors are standard errors over realizations unless a finding says otherwise.
 
 pub mod curves;
 pub mod depth;
+mod epsilon;
+mod equivalence;
 mod height;
 mod layers;
+pub mod rules;
+pub mod stationary;
 pub mod stats;
 mod width;
 
@@ -126,7 +129,7 @@ pub fn findings(inputs: &Inputs) -> Vec<Finding> {
         height::f1_minimum(&inputs.means),
         width::f2_width(&inputs.means),
         width::f3_scaling(&inputs.fluct),
-        height::f4_epsilon(&inputs.means),
+        epsilon::f4_epsilon(&inputs.means),
         layers::f5_syy(&inputs.means),
         depth::f6_pressure(&inputs.depth),
         layers::f7_thickness(&inputs.thickness),

@@ -150,6 +150,65 @@ pub fn t_two_sided(t: f64, nu: f64) -> f64 {
     inc_beta(0.5 * nu, 0.5, nu / (nu + t * t))
 }
 
+/// P(|Z| ≥ |z|) for a standard normal Z.
+pub fn normal_two_sided(z: f64) -> f64 {
+    if !z.is_finite() {
+        return if z.is_nan() { f64::NAN } else { 0.0 };
+    }
+    gamma_q(0.5, 0.5 * z * z)
+}
+
+/// P(F ≥ f) for Fisher's F with (d1, d2) degrees of freedom.
+pub fn f_sf(f: f64, d1: f64, d2: f64) -> f64 {
+    if !(f.is_finite() && d1 > 0.0 && d2 > 0.0) {
+        return f64::NAN;
+    }
+    if f <= 0.0 {
+        return 1.0;
+    }
+    inc_beta(0.5 * d2, 0.5 * d1, d2 / (d2 + d1 * f))
+}
+
+/// The t with P(T_ν ≥ t) = `upper` (one-sided), for 0 < upper < 1/2, by bisection on [`t_two_sided`].
+pub fn t_quantile(upper: f64, nu: f64) -> f64 {
+    if !(nu > 0.0 && upper > 0.0 && upper < 0.5) {
+        return f64::NAN;
+    }
+    let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
+    while t_two_sided(hi, nu) > 2.0 * upper {
+        hi *= 2.0;
+        if hi > 1e12 {
+            return f64::INFINITY;
+        }
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if t_two_sided(mid, nu) > 2.0 * upper {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The `q`-quantile (0 ≤ q ≤ 1) of `v` by linear interpolation between order statistics (the percentile
+/// bootstrap's interval ends); NaN values are left out.
+pub fn quantile(v: &[f64], q: f64) -> f64 {
+    let mut s: Vec<f64> = v.iter().copied().filter(|x| !x.is_nan()).collect();
+    if s.is_empty() {
+        return f64::NAN;
+    }
+    s.sort_by(f64::total_cmp);
+    let pos = q.clamp(0.0, 1.0) * (s.len() - 1) as f64;
+    let (k, frac) = (pos.floor() as usize, pos - pos.floor());
+    if k + 1 < s.len() {
+        s[k] + frac * (s[k + 1] - s[k])
+    } else {
+        s[k]
+    }
+}
+
 /// Welch–Satterthwaite degrees of freedom of the difference of two means with standard errors `sa`,
 /// `sb` from `ra`, `rb` values.
 pub fn welch_dof(sa: f64, ra: usize, sb: f64, rb: usize) -> f64 {
@@ -284,6 +343,22 @@ mod tests {
             assert!((chi2_sf(x, 2) - (-x / 2.0f64).exp()).abs() < 1e-12, "{x}");
         }
         assert_eq!(chi2_sf(0.0, 3), 1.0);
+    }
+
+    #[test]
+    fn f_t_and_normal_tails_match_tables() {
+        // F(1, ν) = t_ν²; tables: F_0.99(2, 30) = 5.390, F_0.95(4, 10) = 3.478.
+        assert!((f_sf(5.390, 2.0, 30.0) - 0.01).abs() < 2e-4);
+        assert!((f_sf(3.478, 4.0, 10.0) - 0.05).abs() < 2e-4);
+        assert!((f_sf(2.5_f64.powi(2), 1.0, 7.0) - t_two_sided(2.5, 7.0)).abs() < 1e-12);
+        assert!((normal_two_sided(1.959964) - 0.05).abs() < 1e-6);
+        assert!((normal_two_sided(2.575829) - 0.01).abs() < 1e-6);
+        // t_0.95: 6.314 (ν = 1), 2.132 (ν = 4), 1.812 (ν = 10).
+        assert!((t_quantile(0.05, 1.0) - 6.3138).abs() < 1e-3);
+        assert!((t_quantile(0.05, 4.0) - 2.1318).abs() < 1e-3);
+        assert!((t_quantile(0.05, 10.0) - 1.8125).abs() < 1e-3);
+        assert_eq!(quantile(&[3.0, 1.0, 2.0, f64::NAN], 0.5), 2.0);
+        assert_eq!(quantile(&[0.0, 10.0], 0.25), 2.5);
     }
 
     #[test]

@@ -56,6 +56,37 @@ pub mod campaign_col {
     pub fn err(c: &str) -> String {
         format!("{c}_err")
     }
+    /// Quantities whose window is tested for stationarity and ergodicity.
+    pub const STATIONARITY: [&str; 2] = [stage_col::PHI_CONF, stage_col::TR_SIGMA];
+    /// Realization table: integrated autocorrelation time of `q` over the window. Ensemble table: its
+    /// mean over realizations.
+    pub fn tau_int(q: &str) -> String {
+        format!("tau_int_{q}")
+    }
+    /// Realization table: least-squares slope of `q` against the tap index over the window (its
+    /// standard error in [`err`] of this name).
+    pub fn drift(q: &str) -> String {
+        format!("drift_{q}")
+    }
+    /// Ensemble table: the ergodicity ratio F of `q` (scatter of the realization means over the
+    /// within-window noise corrected for autocorrelation; ≈ 1 when stationary and ergodic).
+    pub fn ergodicity(q: &str) -> String {
+        format!("ergodicity_{q}")
+    }
+    /// Ensemble table: the drift of `q` over the window pooled over realizations, in units of its error.
+    pub fn drift_z(q: &str) -> String {
+        format!("drift_z_{q}")
+    }
+    /// Ensemble table: 1 when no stationarity test rejects at 1 %, else 0.
+    pub const STATIONARY: &str = "stationary";
+    /// Relaxation table: taps at each Γ.
+    pub const TAPS_AT_GAMMA: &str = "taps_at_gamma";
+    /// Relaxation table: taps before the averaging window.
+    pub const DISCARDED: &str = "discarded";
+    /// Relaxation table: taps `q` takes to relax after the change of Γ.
+    pub fn relaxation(q: &str) -> String {
+        format!("relax_{q}")
+    }
     /// Collapse table: the abscissa (gamma, eps_eq2, eps_measured).
     pub const AXIS: &str = "axis";
     /// Collapse table: the observable compared.
@@ -120,12 +151,39 @@ pub fn ensemble_stat_columns() -> Vec<String> {
     names
 }
 
+/// Names of the window-test columns of the realization table, in order.
+pub fn realization_window_columns() -> Vec<String> {
+    campaign_col::STATIONARITY
+        .iter()
+        .flat_map(|q| {
+            let d = campaign_col::drift(q);
+            [campaign_col::tau_int(q), campaign_col::err(&d), d]
+        })
+        .collect()
+}
+
+/// Names of the stationarity columns of the ensemble table (all Float64), in order; the flag
+/// [`campaign_col::STATIONARY`] follows them.
+pub fn ensemble_stationarity_columns() -> Vec<String> {
+    campaign_col::STATIONARITY
+        .iter()
+        .flat_map(|q| {
+            [
+                campaign_col::tau_int(q),
+                campaign_col::ergodicity(q),
+                campaign_col::drift_z(q),
+            ]
+        })
+        .collect()
+}
+
 /// Schema of the realization table.
 pub fn realizations_schema() -> SchemaRef {
     let mut f = system_gamma_fields(true);
     f.extend(
         realization_stat_columns()
             .iter()
+            .chain(realization_window_columns().iter())
             .map(|n| field(n, DataType::Float64)),
     );
     Arc::new(Schema::new(f))
@@ -137,7 +195,29 @@ pub fn ensemble_schema() -> SchemaRef {
     f.extend(
         ensemble_stat_columns()
             .iter()
+            .chain(ensemble_stationarity_columns().iter())
             .map(|n| field(n, DataType::Float64)),
+    );
+    f.push(field(campaign_col::STATIONARY, DataType::UInt32));
+    Arc::new(Schema::new(f))
+}
+
+/// Schema of the relaxation table: one row per system and Γ, how many taps φ_conf and Tr Σ take to come
+/// to their window mean after the change of Γ.
+pub fn relaxation_schema() -> SchemaRef {
+    let mut f = vec![
+        field(hive::WIDTH, DataType::Float64),
+        field(hive::HEIGHT, DataType::Float64),
+        field(run_col::GAMMA_INDEX, DataType::UInt32),
+        field(run_col::GAMMA, DataType::Float64),
+        field(campaign_col::REALIZATIONS, DataType::UInt32),
+        field(campaign_col::TAPS_AT_GAMMA, DataType::UInt32),
+        field(campaign_col::DISCARDED, DataType::UInt32),
+    ];
+    f.extend(
+        campaign_col::STATIONARITY
+            .iter()
+            .map(|q| field(&campaign_col::relaxation(q), DataType::UInt32)),
     );
     Arc::new(Schema::new(f))
 }

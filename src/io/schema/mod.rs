@@ -71,6 +71,11 @@ pub fn ensemble_file(name: &str) -> String {
     format!("ensemble_{name}.parquet")
 }
 
+/// Campaign-level relaxation after each change of Γ (one row per L, h, Γ) for layer `name`.
+pub fn relaxation_file(name: &str) -> String {
+    format!("relaxation_{name}.parquet")
+}
+
 /// Campaign-level collapse metrics of the h-curves on the Γ and ε axes for layer `name`.
 pub fn collapse_file(name: &str) -> String {
     format!("collapse_{name}.parquet")

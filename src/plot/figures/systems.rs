@@ -84,7 +84,13 @@ impl Systems {
             out.push(Series {
                 style: self.style(i),
                 label: format!("L = {}, h = {}", fmt_dim(w), fmt_dim(h)),
-                points: mine.into_iter().map(&pt).collect(),
+                points: mine
+                    .into_iter()
+                    .map(|t| Pt {
+                        hollow: row(t).non_stationary,
+                        ..pt(t)
+                    })
+                    .collect(),
             });
         }
         out
@@ -103,6 +109,7 @@ pub(crate) fn pt(x: Stat, y: Stat) -> Pt {
         y: y.mean,
         xerr: x.err,
         yerr: y.err,
+        hollow: false,
     }
 }
 
@@ -113,6 +120,7 @@ pub(crate) fn pt_at(x: f64, y: Stat) -> Pt {
         y: y.mean,
         xerr: 0.0,
         yerr: y.err,
+        hollow: false,
     }
 }
 

@@ -199,6 +199,7 @@ mod tests {
                     y: i as f64,
                     xerr: 0.0,
                     yerr: 0.0,
+                    hollow: false,
                 })
                 .collect(),
         };
@@ -215,12 +216,14 @@ mod tests {
                     y: 9.5,
                     xerr: 0.0,
                     yerr: 0.0,
+                    hollow: false,
                 },
                 Pt {
                     x: 10.0,
                     y: 9.5,
                     xerr: 0.0,
                     yerr: 0.0,
+                    hollow: false,
                 },
             ],
         };

@@ -13,6 +13,8 @@ pub(crate) struct Pt {
     pub xerr: f64,
     /// Vertical error bar half-length.
     pub yerr: f64,
+    /// Drawn as an outline only: a point that failed a stationarity test and decides no verdict.
+    pub hollow: bool,
 }
 
 impl Pt {

@@ -33,7 +33,7 @@ pub(crate) fn write_svg_png<F: Drawing>(fig: &F, out_dir: &Path, name: &str) -> 
 
     // The bitmap encoder picks the format from the extension, so the temporary keeps `.png` last.
     let png_path = out_dir.join(format!("{name}.png"));
-    let tmp = out_dir.join(format!("{name}.tmp.png"));
+    let tmp = out_dir.join(format!("{name}.{}.tmp.png", std::process::id()));
     let drawn = (|| {
         let root = BitMapBackend::new(&tmp, size).into_drawing_area();
         fig.draw(&root)?;

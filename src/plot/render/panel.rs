@@ -142,9 +142,19 @@ pub(crate) fn draw_panel<DB: DrawingBackend>(
                 .map_err(err)?;
         }
         chart
-            .draw_series(s.finite_points().map(|p| {
+            .draw_series(s.finite_points().filter(|p| !p.hollow).map(|p| {
                 EmptyElement::at((p.x, p.y))
                     + Polygon::new(marker_outline(s.style.shape, MARKER_PX), s.style.color.filled())
+            }))
+            .map_err(err)?;
+        chart
+            .draw_series(s.finite_points().filter(|p| p.hollow).map(|p| {
+                let outline = marker_outline(s.style.shape, MARKER_PX);
+                let mut closed = outline.clone();
+                closed.extend(outline.first().copied());
+                EmptyElement::at((p.x, p.y))
+                    + Polygon::new(outline, WHITE.filled())
+                    + PathElement::new(closed, s.style.color.stroke_width(2))
             }))
             .map_err(err)?;
     }

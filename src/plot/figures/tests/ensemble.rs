@@ -46,6 +46,7 @@ fn rows() -> Vec<EnsembleRow> {
                     eps_eq2: 1.0 + (amplitude * omega).powi(2) / (2.0 * h),
                     eps_measured: stat(1.0 + 0.8 * (amplitude * omega).powi(2) / (2.0 * h), 0.01),
                     zcm: stat(0.48 * h, 0.01),
+                    non_stationary: false,
                 });
             }
         }
@@ -385,4 +386,32 @@ fn empty_input_is_an_error_naming_the_directory() {
         other => panic!("expected a format error, got {other:?}"),
     }
     assert!(!dir.exists(), "nothing is created for empty input");
+}
+
+#[test]
+fn non_stationary_points_are_hollow_in_every_ensemble_figure() {
+    let mut means = rows();
+    means[3].non_stationary = true;
+    let flagged = (means[3].width, means[3].height, means[3].gamma_index);
+    let g = grids(&means, &means, &LAYERS);
+    for (name, grid) in &g {
+        let hollow: usize = grid
+            .panels
+            .iter()
+            .flat_map(|p| &p.series)
+            .flat_map(|s| &s.points)
+            .filter(|q| q.hollow)
+            .count();
+        let all: usize = grid
+            .panels
+            .iter()
+            .flat_map(|p| &p.series)
+            .map(|s| s.points.len())
+            .sum();
+        // One flagged row of 16: every panel that draws it (one point per row) draws it hollow.
+        assert!(
+            hollow >= 1 && hollow * 8 <= all,
+            "{name}: {hollow} of {all} {flagged:?}"
+        );
+    }
 }
