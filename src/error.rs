@@ -48,6 +48,14 @@ pub enum Error {
     /// grain(s); the calling stage adds file and row.
     #[error("geometry: {0}")]
     Geometry(String),
+    /// Another process holds the directory's lock (io::lock); retry when it is done.
+    #[error("{path}: in use by {holder}; not touched (retry when it has finished)")]
+    Locked {
+        /// The locked directory.
+        path: PathBuf,
+        /// Who holds it: pid, host and since when.
+        holder: String,
+    },
 }
 
 /// Result with the library's error.

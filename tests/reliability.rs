@@ -57,7 +57,7 @@ fn write_named_cfg(dir: &Path, name: &str, text: &str) -> PathBuf {
     cfg
 }
 
-/// Every file below `dir` (relative path → bytes), temporary names and checkpoints left out.
+/// Every file below `dir` (relative path → bytes), lock files (who held the run, not its data) left out.
 fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut out = Vec::new();
     let mut stack = vec![dir.to_path_buf()];
@@ -66,7 +66,7 @@ fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
             let p = e.unwrap().path();
             if p.is_dir() {
                 stack.push(p);
-            } else {
+            } else if p.file_name() != Some(tapas::io::lock::LOCK_FILE.as_ref()) {
                 let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
                 out.push((rel, std::fs::read(&p).unwrap()));
             }

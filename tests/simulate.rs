@@ -320,3 +320,165 @@ fn campaign_skips_finished_runs_and_fills_missing_ones() {
     assert!(std::fs::read(tree.join("L=8.3/h=6/realization=1/configs.parquet")).unwrap() == first);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_run_is_made_again_from_its_own_run_toml() {
+    let dir = tmpdir("remake");
+    run_small(&dir);
+    let run = dir.join("run");
+    let again = dir.join("again");
+    let record = run.join("run.toml");
+    let o = tapas(&[
+        "simulate",
+        "--config",
+        record.to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(!err.contains("warning"), "same version, no warning: {err}");
+    for f in ["run.toml", "taps.parquet", "configs.parquet", "contacts.parquet"] {
+        assert!(
+            std::fs::read(run.join(f)).unwrap() == std::fs::read(again.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    // `tapas info RUN` prints the command.
+    let o = tapas(&["info", run.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains(&format!("re-make: tapas simulate --config {}", record.display())),
+        "{text}"
+    );
+    // A record of another version is read, with a warning.
+    let old = dir.join("old.toml");
+    let text = std::fs::read_to_string(&record).unwrap();
+    std::fs::write(&old, text.replace(env!("CARGO_PKG_VERSION"), "0.0.1")).unwrap();
+    let o = tapas(&[
+        "simulate",
+        "--config",
+        old.to_str().unwrap(),
+        "--out",
+        dir.join("third").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.success() && err.contains("written by tapas 0.0.1"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_second_writer_on_a_run_stops_at_once_naming_the_holder() {
+    let dir = tmpdir("second-writer");
+    let cfg = dir.join("run.in.toml");
+    // Long enough that the first writer is still running when the second starts.
+    std::fs::write(
+        &cfg,
+        SMALL_RUN.replace("taps_per_gamma = 3", "taps_per_gamma = 12"),
+    )
+    .unwrap();
+    let out = dir.join("run");
+    let mut first = Command::new(TAPAS)
+        .args([
+            "simulate",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait until the first writer holds the lock (its run.toml is written under it).
+    let t0 = std::time::Instant::now();
+    while !out.join("run.toml").is_file() && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let o = tapas(&["simulate", "--resume", out.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(
+        err.contains(&format!("pid {}", first.id())) && err.contains("in use by"),
+        "{err}"
+    );
+    assert_eq!(err.matches("in use by").count(), 1, "said once: {err}");
+    first.kill().unwrap();
+    first.wait().unwrap();
+    // Killed: the kernel released the lock, so a resume goes on at once.
+    let o = tapas(&["simulate", "--resume", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.join("taps.parquet").is_file());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_second_campaign_on_one_tree_leaves_held_runs_alone_and_asks_for_a_retry() {
+    let dir = tmpdir("two-campaigns");
+    let cfg = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/external/campaign.toml");
+    let tree = dir.join("tree");
+    let args = [
+        "campaign",
+        "--config",
+        cfg,
+        "--out",
+        tree.to_str().unwrap(),
+        "--jobs",
+        "1",
+    ];
+    let first = Command::new(TAPAS)
+        .args(args)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let run0 = tree.join("L=8.3/h=6/realization=0");
+    let t0 = std::time::Instant::now();
+    while !run0.join("run.toml").is_file() && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let second = tapas(&args);
+    let first = first.wait_with_output().unwrap();
+    let (e1, e2) = (
+        String::from_utf8_lossy(&first.stderr),
+        String::from_utf8_lossy(&second.stderr),
+    );
+    // Each process leaves alone what the other holds: whichever met a held run exits 75.
+    let held = |o: &std::process::Output, e: &str| {
+        e.contains("skipped (in use) by pid") == (o.status.code() == Some(75))
+    };
+    assert!(held(&first, &e1) && held(&second, &e2), "{e1}\n{e2}");
+    assert!(
+        e2.contains("skipped (in use) by pid"),
+        "the second met the first's run 0: {e2}"
+    );
+    // Run again: everything is complete, and the same bytes as a lone campaign.
+    let o = tapas(&args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.success() && err.matches("skipped (complete)").count() == 4,
+        "{err}"
+    );
+    let lone = dir.join("lone");
+    let o = tapas(&[
+        "campaign",
+        "--config",
+        cfg,
+        "--out",
+        lone.to_str().unwrap(),
+        "--jobs",
+        "2",
+    ]);
+    assert!(o.status.success());
+    for r in 0..2 {
+        for f in ["taps.parquet", "configs.parquet", "contacts.parquet"] {
+            let p = format!("L=8.3/h=6/realization={r}/{f}");
+            assert!(
+                std::fs::read(tree.join(&p)).unwrap() == std::fs::read(lone.join(&p)).unwrap(),
+                "{p}"
+            );
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

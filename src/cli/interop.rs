@@ -47,7 +47,9 @@ pub struct ImportLammpsArgs {
     /// CSV with columns file, gamma, tap (optionally amplitude, omega); rows naming one file take its frames in order.
     #[arg(long, conflicts_with = "pattern")]
     pub manifest: Option<PathBuf>,
-    /// File-name pattern giving Γ and tap, e.g. 'cfg.G{gamma}.k{tap}.txt'.
+    /// File-name pattern giving Γ and tap, e.g. 'cfg.G{gamma}.k{tap}.txt' ({tap}: the run's tap index), or
+    /// 'cfg.G{gamma}.k{k}.txt' ({k}: the tap within its Γ; the run's order then comes from the dumps'
+    /// timesteps).
     #[arg(long)]
     pub pattern: Option<String>,
     /// `dump local` files of the contacts, matched to the configurations by timestep.

@@ -10,7 +10,7 @@ use clap::Args;
 
 use crate::run::campaign::{CampaignConfig, run_campaign};
 use crate::run::config::RunConfig;
-use crate::run::simulate::{Mode, Progress, simulate};
+use crate::run::simulate::{Mode, Progress, simulate, split_recorded_version};
 
 /// Flags of `tapas simulate`.
 #[derive(Debug, Args)]
@@ -132,7 +132,16 @@ pub(super) fn run_simulate(a: &SimulateArgs) -> anyhow::Result<()> {
         let (Some(path), Some(out)) = (&a.config, &a.out) else {
             anyhow::bail!("--config and --out are required unless --resume is given");
         };
-        let mut cfg = RunConfig::from_toml(&read_text(path)?, &path.display().to_string())?;
+        // A run directory's run.toml re-makes that run: its recorded version is checked, the rest read.
+        let (text, version) = split_recorded_version(&read_text(path)?);
+        if let Some(v) = version.filter(|v| v != env!("CARGO_PKG_VERSION")) {
+            eprintln!(
+                "simulate: warning: {} was written by tapas {v}, this is {}; the run may differ",
+                path.display(),
+                env!("CARGO_PKG_VERSION")
+            );
+        }
+        let mut cfg = RunConfig::from_toml(&text, &path.display().to_string())?;
         if let Some(v) = a.seed {
             cfg.seed = v;
         }
@@ -221,13 +230,24 @@ pub(super) fn run_campaign_cmd(a: &CampaignArgs) -> anyhow::Result<()> {
     rep.finish();
     let outcomes = outcomes?;
     for o in &outcomes {
+        match &o.held_by {
+            Some(holder) => eprintln!("{}: {} by {holder}", o.dir.display(), o.how),
+            None => eprintln!(
+                "{}: {} ({} taps, {} flagged)",
+                o.dir.display(),
+                o.how,
+                o.summary.taps,
+                o.summary.capped
+            ),
+        }
+    }
+    let held = outcomes.iter().filter(|o| o.held_by.is_some()).count();
+    if held > 0 {
+        // EX_TEMPFAIL: Make and Snakemake see a failure and retry the target later.
         eprintln!(
-            "{}: {} ({} taps, {} flagged)",
-            o.dir.display(),
-            o.how,
-            o.summary.taps,
-            o.summary.capped
+            "campaign: {held} run(s) in use by another process were left alone; run again when it has finished"
         );
+        std::process::exit(75);
     }
     Ok(())
 }

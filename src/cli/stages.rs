@@ -79,7 +79,8 @@ fn each_run(path: &Path, stage: &str, f: impl Fn(&Path) -> crate::Result<()> + S
         .par_iter()
         .map(|dir| {
             let t = Instant::now();
-            let r = f(dir);
+            // Shared: stages add their own files side by side, never beside a writer of the run.
+            let r = crate::io::lock::lock_dir(dir, crate::io::lock::Access::Shared).and_then(|_lock| f(dir));
             if r.is_ok() {
                 eprintln!("{stage}: {} ({:.2} s)", dir.display(), t.elapsed().as_secs_f64());
             }

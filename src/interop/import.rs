@@ -140,6 +140,9 @@ pub fn import(opts: &ImportOptions) -> Result<Imported> {
             });
         }
     }
+    if configs.iter().any(|c| c.entry.within_gamma) {
+        number_by_timestep(&mut configs)?;
+    }
     configs.sort_by_key(|c| c.entry.tap);
     check_configs(&configs, opts)?;
     let contacts = read_contacts(opts, &configs, &mut sources)?;
@@ -295,6 +298,39 @@ fn config(e: &Entry, f: &Frame, axes: Axes) -> Result<Config> {
     })
 }
 
+/// Taps numbered within their Γ (`{k}`): each (Γ, k) once, the run's order from the dumps' timesteps,
+/// taps numbered 0, 1, … in that order (tap 0 the earliest, as a tapas run numbers its prepared pack).
+fn number_by_timestep(configs: &mut [Config]) -> Result<()> {
+    configs.sort_by_key(|c| (c.entry.gamma.to_bits(), c.entry.tap));
+    for w in configs.windows(2) {
+        if w[0].entry.gamma == w[1].entry.gamma && w[0].entry.tap == w[1].entry.tap {
+            return Err(Error::Format {
+                path: w[1].entry.file.clone(),
+                what: format!(
+                    "Γ = {} tap {} given twice ({} and {})",
+                    w[1].entry.gamma, w[1].entry.tap, w[0].entry.origin, w[1].entry.origin
+                ),
+            });
+        }
+    }
+    configs.sort_by_key(|c| c.timestep);
+    for w in configs.windows(2) {
+        if w[0].timestep == w[1].timestep {
+            return Err(Error::Format {
+                path: w[1].entry.file.clone(),
+                what: format!(
+                    "timestep {} in {} and {}: with `{{k}}` the run's order comes from the timesteps, which must differ",
+                    w[1].timestep, w[0].entry.origin, w[1].entry.origin
+                ),
+            });
+        }
+    }
+    for (rank, c) in configs.iter_mut().enumerate() {
+        c.entry.tap = rank as u32;
+    }
+    Ok(())
+}
+
 fn check_configs(configs: &[Config], opts: &ImportOptions) -> Result<()> {
     let first = configs.first().ok_or_else(|| Error::Parameter {
         name: "configurations".into(),
@@ -306,8 +342,16 @@ fn check_configs(configs: &[Config], opts: &ImportOptions) -> Result<()> {
             return Err(Error::Format {
                 path: w[1].entry.file.clone(),
                 what: format!(
-                    "tap {} given twice ({} and {})",
-                    w[1].entry.tap, w[0].entry.origin, w[1].entry.origin
+                    "tap {} given twice ({} and {}){}",
+                    w[1].entry.tap,
+                    w[0].entry.origin,
+                    w[1].entry.origin,
+                    if w[0].entry.gamma != w[1].entry.gamma {
+                        "; if the taps are numbered within each Γ, write `{k}` for `{tap}` in --pattern: the \
+                         run's order then comes from the dumps' timesteps"
+                    } else {
+                        ""
+                    }
                 ),
             });
         }

@@ -283,6 +283,23 @@ pub fn render(t: &TreeInfo) -> String {
             }
         }
     }
+    // One native run: the command that makes it again from its own record.
+    if let [r] = &t.runs[..]
+        && r.imported_from.is_none()
+    {
+        let root = Path::new(&t.root);
+        let dir = if r.path == "." {
+            root.to_path_buf()
+        } else {
+            root.join(&r.path)
+        };
+        let record = dir.join(crate::io::run_dir::RUN_TOML);
+        let _ = writeln!(
+            s,
+            "re-make: tapas simulate --config {} --out NEW_RUN",
+            record.display()
+        );
+    }
     if let Some(r) = t.runs.iter().find(|r| !r.stages.is_empty()) {
         let _ = writeln!(s, "stage parameters ({}):", r.path);
         for st in r.stages.iter().filter(|st| !st.params.is_empty()) {

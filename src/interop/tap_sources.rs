@@ -25,6 +25,9 @@ pub struct Entry {
     pub omega: Option<f64>,
     /// Where the entry was declared (manifest line or file name), for errors.
     pub origin: String,
+    /// `tap` numbers the taps within its Γ only (a `{k}` pattern): the run's order comes from the dumps'
+    /// timesteps.
+    pub within_gamma: bool,
 }
 
 /// Reads a manifest CSV: a header naming at least `file`, `gamma`, `tap` (optionally `amplitude`,
@@ -94,6 +97,7 @@ pub fn read_manifest(path: &Path) -> Result<Vec<Entry>> {
             gamma,
             amplitude: num("amplitude")?,
             omega: num("omega")?,
+            within_gamma: false,
             origin: format!("{}: line {n}", path.display()),
         });
         *slot += 1;
@@ -107,7 +111,9 @@ pub fn read_manifest(path: &Path) -> Result<Vec<Entry>> {
     Ok(out)
 }
 
-/// A file-name pattern such as `cfg.G{gamma}.k{tap}.txt`: literal text and the two placeholders.
+/// A file-name pattern such as `cfg.G{gamma}.k{tap}.txt` (`{tap}`: the run's tap index) or
+/// `cfg.G{gamma}.k{k}.txt` (`{k}`: the tap within its Γ, the run's order then taken from the dumps'
+/// timesteps): literal text and the two placeholders.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Pattern {
     text: String,
@@ -119,15 +125,16 @@ enum Part {
     Literal(String),
     Gamma,
     Tap,
+    K,
 }
 
 impl Pattern {
-    /// Parses a pattern; it must hold `{gamma}` and `{tap}` once each.
+    /// Parses a pattern; it must hold `{gamma}` once and one of `{tap}`, `{k}` once.
     pub fn parse(text: &str) -> Result<Pattern> {
         let bad = |why: &str| Error::Parameter {
             name: "--pattern".into(),
             value: text.into(),
-            allowed: format!("a file name with `{{gamma}}` and `{{tap}}` once each ({why})"),
+            allowed: format!("a file name with `{{gamma}}` and one of `{{tap}}`, `{{k}}` once each ({why})"),
         };
         let mut parts = Vec::new();
         let mut rest = text;
@@ -139,6 +146,7 @@ impl Pattern {
             parts.push(match &rest[open + 1..close] {
                 "gamma" => Part::Gamma,
                 "tap" => Part::Tap,
+                "k" => Part::K,
                 other => return Err(bad(&format!("unknown placeholder `{{{other}}}`"))),
             });
             rest = &rest[close + 1..];
@@ -146,10 +154,9 @@ impl Pattern {
         if !rest.is_empty() {
             parts.push(Part::Literal(rest.into()));
         }
-        for p in [Part::Gamma, Part::Tap] {
-            if parts.iter().filter(|q| **q == p).count() != 1 {
-                return Err(bad("each placeholder exactly once"));
-            }
+        let count = |p: Part| parts.iter().filter(|q| **q == p).count();
+        if count(Part::Gamma) != 1 || count(Part::Tap) + count(Part::K) != 1 {
+            return Err(bad("each placeholder exactly once"));
         }
         if parts
             .windows(2)
@@ -170,7 +177,7 @@ impl Pattern {
         for (k, p) in self.parts.iter().enumerate() {
             match p {
                 Part::Literal(l) => rest = rest.strip_prefix(l.as_str())?,
-                Part::Gamma | Part::Tap => {
+                Part::Gamma | Part::Tap | Part::K => {
                     // A placeholder ends where the next literal starts (the last one wherever the name does).
                     let end = match self.parts.get(k + 1) {
                         Some(Part::Literal(l)) if k + 2 == self.parts.len() => {
@@ -190,6 +197,11 @@ impl Pattern {
             }
         }
         Some((gamma?, tap?)).filter(|_| rest.is_empty())
+    }
+
+    /// Whether the pattern numbers taps within each Γ (`{k}`).
+    pub fn within_gamma(&self) -> bool {
+        self.parts.contains(&Part::K)
     }
 
     /// One entry per file (directories are listed: their files matching the pattern, sorted); a file
@@ -221,6 +233,7 @@ impl Pattern {
                     gamma,
                     amplitude: None,
                     omega: None,
+                    within_gamma: self.within_gamma(),
                 });
             }
         }

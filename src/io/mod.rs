@@ -1,6 +1,7 @@
 //! Output tables of a run: the column names and Arrow schemas ([`schema`]) and atomic Parquet
 //! writing, merging and reading ([`parquet`]).
 
+pub mod lock;
 pub mod parquet;
 pub mod run_dir;
 pub mod schema;

@@ -48,12 +48,7 @@ fn arrow_error(path: &Path, e: ArrowError) -> Error {
     }
 }
 
-/// `<path>.tmp`: where a file is written before it is renamed into place.
-fn tmp_path(path: &Path) -> PathBuf {
-    let mut name = path.as_os_str().to_owned();
-    name.push(".tmp");
-    PathBuf::from(name)
-}
+use super::run_dir::tmp_path;
 
 /// The writer's properties: ZSTD, the reserved metadata keys first, then the caller's (minus any
 /// reserved key), and at most `max_rows` rows per row group.

@@ -7,8 +7,9 @@ use std::sync::Mutex;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::io::lock::{Access, lock_dir};
 use crate::run::config::RunConfig;
-use crate::run::simulate::{Mode, Progress, RUN_TOML, Summary, is_complete, simulate};
+use crate::run::simulate::{Mode, Progress, RUN_TOML, Summary, is_complete, simulate_locked};
 
 /// One system size: width L and nominal height h; N = ceil(h L), so that int(N/L) = h (paper Sec. III B).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -168,6 +169,8 @@ pub struct JobOutcome {
     pub how: &'static str,
     /// Simulation totals.
     pub summary: Summary,
+    /// Who holds the run when another live process writes it (the run was left alone).
+    pub held_by: Option<String>,
 }
 
 /// Runs every job with `workers` realizations at a time; finished runs are skipped, started ones resumed.
@@ -210,22 +213,32 @@ pub fn run_campaign(
 
 fn run_job(job: &Job, report: &(dyn Fn(&Path, &Progress) + Sync)) -> Result<JobOutcome> {
     let dir = &job.dir;
+    let outcome = |how: &'static str, summary: Summary, held_by: Option<String>| JobOutcome {
+        dir: dir.clone(),
+        how,
+        summary,
+        held_by,
+    };
     if is_complete(dir) {
-        return Ok(JobOutcome {
-            dir: dir.clone(),
-            how: "skipped (complete)",
-            summary: Summary::default(),
-        });
+        return Ok(outcome("skipped (complete)", Summary::default(), None));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    // The state is read under the lock: another process may have started or finished the run meanwhile.
+    let _lock = match lock_dir(dir, Access::Exclusive) {
+        Ok(l) => l,
+        // Another live process runs it: leave it alone, say so, and let the caller retry later.
+        Err(Error::Locked { holder, .. }) => {
+            return Ok(outcome("skipped (in use)", Summary::default(), Some(holder)));
+        }
+        Err(e) => return Err(e),
+    };
+    if is_complete(dir) {
+        return Ok(outcome("skipped (complete)", Summary::default(), None));
     }
     let started = dir.join(RUN_TOML).is_file();
     let mode = if started { Mode::Resume } else { Mode::New };
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let summary = simulate(Some(&job.config), dir, mode, |p| report(dir, p))?;
-    Ok(JobOutcome {
-        dir: dir.clone(),
-        how: if started { "resumed" } else { "new" },
-        summary,
-    })
+    let summary = simulate_locked(Some(&job.config), dir, mode, |p| report(dir, p))?;
+    Ok(outcome(if started { "resumed" } else { "new" }, summary, None))
 }
 
 #[cfg(test)]

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::error::{Error, Result};
+use crate::io::lock::{Access, LOCK_FILE, lock_dir};
 use crate::io::parquet::{merge_parts, write_table};
 use crate::io::schema::{
     self, CONFIGS_FILE, CONTACTS_FILE, ContactRow, TAPS_FILE, TapRow, configs_batch, contacts_batch,
@@ -103,21 +104,40 @@ pub fn is_complete(dir: &Path) -> bool {
     dir.join(TAPS_FILE).is_file()
 }
 
+/// A run configuration as text, split into the configuration proper and the `tapas_version` a run
+/// directory's run.toml records (None for a hand-written configuration).
+pub fn split_recorded_version(text: &str) -> (String, Option<String>) {
+    let mut version = None;
+    let body: Vec<&str> = text
+        .lines()
+        .filter(|l| match l.strip_prefix("tapas_version") {
+            Some(rest) => {
+                version = Some(
+                    rest.trim_start()
+                        .trim_start_matches('=')
+                        .trim()
+                        .trim_matches('"')
+                        .to_string(),
+                );
+                false
+            }
+            None => true,
+        })
+        .collect();
+    (body.join("\n"), version)
+}
+
 /// Reads the resolved configuration of a run directory.
 pub fn read_run_config(dir: &Path) -> Result<RunConfig> {
     let path = dir.join(RUN_TOML);
     let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-    let body: String = text
-        .lines()
-        .filter(|l| !l.starts_with("tapas_version"))
-        .collect::<Vec<_>>()
-        .join("\n");
-    RunConfig::from_toml(&body, &path.display().to_string())
+    RunConfig::from_toml(&split_recorded_version(&text).0, &path.display().to_string())
 }
 
 fn prepare_dir(dir: &Path, cfg: &RunConfig, mode: Mode) -> Result<()> {
+    // The writer's own lock file does not make the directory anyone's run.
     let nonempty = std::fs::read_dir(dir)
-        .map(|mut d| d.next().is_some())
+        .map(|d| d.flatten().any(|e| e.file_name() != LOCK_FILE))
         .unwrap_or(false);
     match mode {
         Mode::New if nonempty => {
@@ -156,6 +176,25 @@ fn prepare_dir(dir: &Path, cfg: &RunConfig, mode: Mode) -> Result<()> {
 
 /// Runs (or resumes) one realization into `dir`. `config` is ignored when resuming.
 pub fn simulate(
+    config: Option<&RunConfig>,
+    dir: &Path,
+    mode: Mode,
+    report: impl FnMut(&Progress),
+) -> Result<Summary> {
+    // One writer per run directory: a second `simulate`, `--resume` or campaign worker on it stops here.
+    if mode != Mode::Resume {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    }
+    let _lock = if dir.is_dir() {
+        Some(lock_dir(dir, Access::Exclusive)?)
+    } else {
+        None
+    };
+    simulate_locked(config, dir, mode, report)
+}
+
+/// [`simulate`] for a caller that holds the directory's lock ([`lock_dir`]) already.
+pub fn simulate_locked(
     config: Option<&RunConfig>,
     dir: &Path,
     mode: Mode,

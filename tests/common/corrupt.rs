@@ -325,7 +325,8 @@ pub fn corrupt(path: &Path, c: &Corruption) {
 // ---------------------------------------------------------------------------------------------------------
 // Running one case
 
-/// Every file under `root` but `except`: contents and modification time.
+/// Every file under `root` but `except` and the lock files (io::lock: the locking protocol, not
+/// output): contents and modification time.
 fn snapshot(root: &Path, except: &Path) -> BTreeMap<PathBuf, (Vec<u8>, SystemTime)> {
     let mut out = BTreeMap::new();
     let mut stack = vec![root.to_path_buf()];
@@ -334,7 +335,7 @@ fn snapshot(root: &Path, except: &Path) -> BTreeMap<PathBuf, (Vec<u8>, SystemTim
             let p = e.unwrap().path();
             if p.is_dir() {
                 stack.push(p);
-            } else if p != except {
+            } else if p != except && p.file_name() != Some(tapas::io::lock::LOCK_FILE.as_ref()) {
                 let mtime = p.metadata().unwrap().modified().unwrap();
                 out.insert(
                     p.strip_prefix(root).unwrap().to_path_buf(),

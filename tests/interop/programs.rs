@@ -14,6 +14,11 @@ pub(super) fn program(name: &str, package: &str) -> Option<PathBuf> {
             .find(|f| f.is_file())
     });
     if found.is_none() {
+        // Under CI a missing program is a failure: a suite cannot pass by skipping what it exists to run.
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "`{name}` is not installed and CI is set (Debian: apt-get install {package}; .ci/run installs it)"
+        );
         eprintln!(
             "SKIPPED: `{name}` is not installed (Debian: apt-get install {package}; .ci/run installs it)"
         );

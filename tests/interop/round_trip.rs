@@ -14,6 +14,10 @@ pub(super) fn check_xyz_with_ase(run: &Path) {
         .status()
         .is_ok_and(|s| s.success());
     if !ok {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "python3 cannot import ase and CI is set (pip install ase; .ci/run installs it)"
+        );
         eprintln!("SKIPPED: python3 cannot import ase (pip install ase; .ci/run installs it)");
         return;
     }

@@ -3,6 +3,7 @@
 
 use std::collections::HashMap;
 use std::path::Path;
+use std::process::Command;
 
 use super::*;
 use tapas::io::schema::{self, run_col, stage_col};
@@ -178,7 +179,61 @@ fn lammps_tapping_run_through_every_stage() {
         "{text}"
     );
     check_xyz_with_ase(&run);
+    taps_numbered_within_gamma(&dir, &run);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The same dumps named with the tap counted within each Γ (cfg.G8.k1, cfg.G8.k2, cfg.G4.k1, …): `{tap}`
+/// refuses them and points to `{k}`; `{k}` orders them by timestep into the run `{tap}` made from the
+/// original names, column for column.
+fn taps_numbered_within_gamma(dir: &Path, run: &Path) {
+    let renamed = dir.join("within_gamma");
+    std::fs::create_dir_all(&renamed).unwrap();
+    let taps = table(&run.join(schema::TAPS_FILE), schema::taps_schema());
+    let gammas = taps.f64(run_col::GAMMA).unwrap();
+    let mut within: HashMap<u64, u32> = HashMap::new();
+    for (tap, &g) in gammas.iter().enumerate() {
+        let k = within.entry(g.to_bits()).or_insert(0);
+        *k += 1;
+        let from = dir.join(format!("cfg.G{g}.k{tap}.txt"));
+        std::fs::copy(&from, renamed.join(format!("cfg.G{g}.k{k}.txt"))).unwrap();
+    }
+    let out = renamed.join("run");
+    let import = |pattern: &str| {
+        Command::new(env!("CARGO_BIN_EXE_tapas"))
+            .args([
+                "import",
+                "lammps",
+                "--program",
+                "lammps",
+                "--pattern",
+                pattern,
+                s(&renamed),
+            ])
+            .args(["--width", "8.3", "--out", s(&out)])
+            .output()
+            .unwrap()
+    };
+    let refused = import("cfg.G{gamma}.k{tap}.txt");
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success() && err.contains("given twice") && err.contains("`{k}`"),
+        "{err}"
+    );
+    let ok = import("cfg.G{gamma}.k{k}.txt");
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    let mine = table(&out.join(schema::TAPS_FILE), schema::taps_schema());
+    for c in [run_col::TAP, run_col::GAMMA_INDEX, run_col::TAP_IN_GAMMA] {
+        assert_eq!(mine.u32(c).unwrap(), taps.u32(c).unwrap(), "{c}");
+    }
+    assert_eq!(mine.f64(run_col::GAMMA).unwrap(), gammas);
+    let (a, b) = (
+        table(&out.join(schema::CONFIGS_FILE), schema::configs_schema()),
+        table(&run.join(schema::CONFIGS_FILE), schema::configs_schema()),
+    );
+    for c in [run_col::X, run_col::Z] {
+        assert_eq!(a.f64(c).unwrap(), b.f64(c).unwrap(), "{c}");
+    }
 }
 
 #[test]
