@@ -366,7 +366,31 @@ fn table_reader_survives_mutated_files() {
 fn assert_flip_is_an_error(k: usize, position: usize, mask: u8) {
     let files = valid_files();
     let (name, s, valid, _) = &files[k % files.len()];
-    let mut bytes = valid.clone();
+    assert_flip_of(name, s, valid, position, mask);
+}
+
+/// The ensemble table as it was when the regressions were found (before its stationarity columns), its
+/// one-group valid file as [`valid_files`] writes it.
+fn legacy_ensemble_file() -> (SchemaRef, Vec<u8>) {
+    let added: Vec<String> = schema::ensemble_stationarity_columns()
+        .into_iter()
+        .chain([schema::campaign_col::STATIONARY.to_string()])
+        .collect();
+    let fields: Vec<arrow::datatypes::Field> = schema::ensemble_schema()
+        .fields()
+        .iter()
+        .filter(|f| !added.contains(f.name()))
+        .map(|f| f.as_ref().clone())
+        .collect();
+    let s: SchemaRef = Arc::new(arrow::datatypes::Schema::new(fields));
+    let path = scratch().join("valid-legacy-ensemble.parquet");
+    let meta = [("tapas.run".to_string(), "{\"fuzz\":true}".to_string())];
+    write_table(&path, s.clone(), &meta, &[sample_batch(&s, 40)]).unwrap();
+    (s, std::fs::read(&path).unwrap())
+}
+
+fn assert_flip_of(name: &str, s: &SchemaRef, valid: &[u8], position: usize, mask: u8) {
+    let mut bytes = valid.to_vec();
     let at = position % bytes.len();
     bytes[at] ^= mask;
     let path = scratch().join(format!("flip-{name}-{at}.parquet"));
@@ -385,7 +409,9 @@ fn assert_flip_is_an_error(k: usize, position: usize, mask: u8) {
 
 #[test]
 fn table_reader_returns_an_error_for_a_flipped_dictionary_offset() {
-    assert_flip_is_an_error(11517252204754554476, 14605333421286979387, 130);
+    // Found on file 20 of the list, the ensemble table of its day.
+    let (s, valid) = legacy_ensemble_file();
+    assert_flip_of("ensemble", &s, &valid, 14605333421286979387, 130);
 }
 
 #[test]

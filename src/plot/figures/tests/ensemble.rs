@@ -8,7 +8,9 @@ use plotters::prelude::*;
 use super::{png_size, tmp_dir};
 use crate::ensemble::rows::Stat;
 use crate::plot::figures::*;
-use crate::plot::render::{AXIS_PX, Drawing, GRID_PANEL, MARGIN, PALETTE, TICK_PX, X_LABEL_AREA, render_rgb};
+use crate::plot::render::{
+    AXIS_PX, Drawing, GRID_PANEL, MARGIN, PALETTE, Pt, TICK_PX, X_LABEL_AREA, render_rgb,
+};
 
 fn stat(mean: f64, err: f64) -> Stat {
     Stat { mean, err }
@@ -390,28 +392,26 @@ fn empty_input_is_an_error_naming_the_directory() {
 
 #[test]
 fn non_stationary_points_are_hollow_in_every_ensemble_figure() {
+    // The last Γ of every system flagged: a quarter of the points.
     let mut means = rows();
-    means[3].non_stationary = true;
-    let flagged = (means[3].width, means[3].height, means[3].gamma_index);
+    for r in means.iter_mut().filter(|r| r.gamma_index == 3) {
+        r.non_stationary = true;
+    }
     let g = grids(&means, &means, &LAYERS);
-    for (name, grid) in &g {
-        let hollow: usize = grid
+    // Fig. 1 draws one marker per system, not per point.
+    for (name, grid) in g.iter().filter(|(n, _)| *n != "fig1_systems") {
+        let points: Vec<&Pt> = grid
             .panels
             .iter()
             .flat_map(|p| &p.series)
             .flat_map(|s| &s.points)
-            .filter(|q| q.hollow)
-            .count();
-        let all: usize = grid
-            .panels
-            .iter()
-            .flat_map(|p| &p.series)
-            .map(|s| s.points.len())
-            .sum();
-        // One flagged row of 16: every panel that draws it (one point per row) draws it hollow.
+            .collect();
+        let hollow = points.iter().filter(|q| q.hollow).count();
+        // Every panel draws one point per row (some add a line of their own, never hollow).
         assert!(
-            hollow >= 1 && hollow * 8 <= all,
-            "{name}: {hollow} of {all} {flagged:?}"
+            hollow >= 1 && hollow * 4 <= points.len(),
+            "{name}: {hollow} of {}",
+            points.len()
         );
     }
 }
