@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
+use crate::io::lock::{Access, lock_future_dir};
 use crate::io::parquet::write_table;
 use crate::io::run_dir::{RUN_TOML, atomic_write};
 use crate::io::schema::{self, ContactRow, TapRow, configs_batch, contacts_batch, hive, taps_batch};
@@ -106,6 +107,11 @@ pub(super) fn write_run(
             (PROVENANCE_KEY.to_string(), provenance.to_string()),
         ]
     };
+    // One importer per target: a second one stops before touching the first's staging directory.
+    if let Some(parent) = opts.out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
+    }
+    let _lock = lock_future_dir(&opts.out, Access::Exclusive)?;
     let stage = staging_dir(opts)?;
     let result = (|| {
         let toml_text = format!(

@@ -80,7 +80,20 @@ fn utc(secs: u64) -> String {
 /// Takes the lock of `dir` (which must exist) without waiting; when another process holds it in a way
 /// that excludes `access`, the error names the directory and the holder.
 pub fn lock_dir(dir: &Path, access: Access) -> Result<DirLock> {
-    let path = dir.join(LOCK_FILE);
+    lock_at(&dir.join(LOCK_FILE), dir, access)
+}
+
+/// The lock of a directory that does not exist yet (an import builds it elsewhere and renames it into
+/// place): the file `.<name>.lock` beside it.
+pub fn lock_future_dir(dir: &Path, access: Access) -> Result<DirLock> {
+    let mut name = std::ffi::OsString::from(".");
+    name.push(dir.file_name().unwrap_or_default());
+    name.push(".lock");
+    lock_at(&dir.with_file_name(name), dir, access)
+}
+
+fn lock_at(path: &Path, dir: &Path, access: Access) -> Result<DirLock> {
+    let path = path.to_path_buf();
     let mut file = OpenOptions::new()
         .read(true)
         .write(true)
@@ -137,6 +150,18 @@ mod tests {
         let _b = lock_dir(&d.0, Access::Shared).unwrap();
         assert!(lock_dir(&d.0, Access::Exclusive).is_err());
         drop(a);
+    }
+
+    #[test]
+    fn a_directory_to_come_is_locked_beside_it() {
+        let d = TestDir::new("lock-future");
+        let run = d.0.join("realization=0");
+        let held = lock_future_dir(&run, Access::Exclusive).unwrap();
+        assert!(d.0.join(".realization=0.lock").is_file() && !run.exists());
+        let e = lock_future_dir(&run, Access::Exclusive).unwrap_err().to_string();
+        assert!(e.contains("realization=0") && e.contains("in use by pid"), "{e}");
+        drop(held);
+        assert!(lock_future_dir(&run, Access::Exclusive).is_ok());
     }
 
     #[test]
