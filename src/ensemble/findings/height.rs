@@ -143,7 +143,7 @@ pub fn f1_minimum(systems: &[System]) -> Vec<Finding> {
         d.rows.push(vec![
             s.name(),
             s.r().to_string(),
-            format!("{gmin}–{gmax}"),
+            format!("{}–{}", num(gmin, 2), num(gmax, 2)),
             if m.interior {
                 pm(m.gamma.0, m.gamma.1)
             } else {
