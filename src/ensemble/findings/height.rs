@@ -307,4 +307,45 @@ mod tests {
         let (x, y) = vertex([(6.0, f(6.0)), (8.0, f(8.0)), (11.0, f(11.0))]);
         assert!((x - 7.3).abs() < 1e-9 && (y - 0.8).abs() < 1e-12, "{x} {y}");
     }
+
+    /// A system whose φ at ramp position k is `phi(k)` plus a realization offset of ±`spread`.
+    fn system(height: f64, phi: impl Fn(usize) -> f64, spread: f64) -> System {
+        let g = [14.0, 10.0, 7.0, 5.0, 3.5];
+        crate::ensemble::findings::curves::synthetic(27.3, height, &g, &[1.0; 5], 4, |q, i, k| match q {
+            Q::Phi => phi(k) + spread * (i as f64 - 1.5),
+            _ => 1.0,
+        })
+    }
+
+    #[test]
+    fn the_minimum_reaches_each_outcome() {
+        let v = |s: Vec<System>| f1_minimum(&s);
+        // A V with its tip inside the ramp, and a taller column whose tip is at larger Γ.
+        let f = v(vec![
+            system(20.0, |k| 0.80 + 0.01 * (k as f64 - 3.0).abs(), 0.0002),
+            system(40.0, |k| 0.80 + 0.01 * (k as f64 - 2.0).abs(), 0.0002),
+        ]);
+        assert_eq!(f[0].verdict, Verdict::Reproduced);
+        assert_eq!(f[1].verdict, Verdict::Reproduced);
+        // Tips the other way round: Γ_min falls with height.
+        let f = v(vec![
+            system(20.0, |k| 0.80 + 0.01 * (k as f64 - 2.0).abs(), 0.0002),
+            system(40.0, |k| 0.80 + 0.01 * (k as f64 - 3.0).abs(), 0.0002),
+        ]);
+        assert_eq!(f[1].verdict, Verdict::NotReproduced);
+        // Monotonic with every step resolved: not non-monotonic.
+        let f = v(vec![system(20.0, |k| 0.80 + 0.01 * k as f64, 0.0002)]);
+        assert_eq!(f[0].verdict, Verdict::NotReproduced);
+        // A shallow tip lost in the realization scatter: neither.
+        let f = v(vec![system(
+            20.0,
+            |k| 0.80 + 0.0005 * (k as f64 - 2.0).abs(),
+            0.004,
+        )]);
+        assert!(
+            matches!(f[0].verdict, Verdict::NotResolved(_)),
+            "{:?}",
+            f[0].verdict
+        );
+    }
 }

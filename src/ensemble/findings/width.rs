@@ -358,6 +358,36 @@ mod tests {
             .collect()
     }
 
+    /// Two widths at h = 40 with φ apart by `offset`, realization scatter ±`spread`, window sd 0.004.
+    fn pair(narrow: f64, offset: f64, spread: f64) -> Vec<System> {
+        let g = [14.0, 10.0, 7.0, 5.0];
+        [(narrow, offset), (55.3, 0.0)]
+            .iter()
+            .map(|&(w, off)| {
+                synthetic(w, 40.0, &g, &[1.0; 4], 3, move |q, i, k| match q {
+                    Q::Phi => 0.82 - 0.002 * k as f64 + off + spread * (i as f64 - 1.0),
+                    Q::DPhi => 0.004,
+                    Q::Tr => -20.0,
+                    Q::DTr => 1.0,
+                    Q::TauPhi | Q::TauTr => 0.5,
+                    _ => 1.0,
+                })
+            })
+            .collect()
+    }
+
+    #[test]
+    fn widths_reach_each_outcome() {
+        let v = |s: Vec<System>| f2_width(&s).remove(0).verdict;
+        assert_eq!(v(pair(27.3, 0.0, 0.0005)), Verdict::Reproduced);
+        // Both widths ≥ 45 d and 0.03 apart: the claim fails.
+        assert_eq!(v(pair(45.3, 0.03, 0.0005)), Verdict::NotReproduced);
+        // The same gap below 45 d cannot contradict a claim about L ≳ 50 d.
+        assert!(matches!(v(pair(27.3, 0.03, 0.0005)), Verdict::NotResolved(_)));
+        // Realizations scattered by ±0.01: the intervals reach past the margin.
+        assert!(matches!(v(pair(45.3, 0.0, 0.01)), Verdict::NotResolved(_)));
+    }
+
     #[test]
     fn beta_of_scaled_and_unscaled_fluctuations() {
         let f = f3_scaling(&widths(0.5, 4));
