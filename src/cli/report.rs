@@ -230,6 +230,15 @@ pub fn run(a: &ReportArgs) -> anyhow::Result<()> {
         thickness.clear();
     }
     let runs = find_runs(tree)?;
+    let run_toml = read_run_info(&runs[0])?.text;
+    // The seeds of the campaign's runs, so a reader knows which realizations the verdicts rest on.
+    let mut seeds: Vec<i64> = runs
+        .iter()
+        .filter_map(|r| read_run_info(r).ok())
+        .filter_map(|i| i.text.parse::<toml::Table>().ok()?.get("seed")?.as_integer())
+        .collect();
+    seeds.sort_unstable();
+    seeds.dedup();
     let excluded = |w: f64, h: f64| {
         dropped
             .iter()
@@ -265,6 +274,10 @@ pub fn run(a: &ReportArgs) -> anyhow::Result<()> {
                  in every figure and enter no verdict.",
                 findings::rules::VERSION
             ),
+            format!(
+                "**Seeds** of the runs judged: {}.",
+                seeds.iter().map(i64::to_string).collect::<Vec<_>>().join(", ")
+            ),
             format!("**Left out** (layer of the means): {}.", listed(&out_means)),
             format!("**Left out** (fluctuation layer): {}.", listed(&out_fluct)),
         ],
@@ -281,7 +294,6 @@ pub fn run(a: &ReportArgs) -> anyhow::Result<()> {
         &inputs.flat,
         &figures_dir,
     )?;
-    let run_toml = read_run_info(&runs[0])?.text;
     let figures: Vec<(String, String)> = FIGURES
         .iter()
         .filter(|(stem, _)| figures_dir.join(format!("{stem}.svg")).is_file())

@@ -1,6 +1,8 @@
 //! The ensemble table as rows: one system at one tap intensity, each quantity a mean with its error bar;
 //! the collapse metric, the findings and the figures read these.
 
+use crate::io::schema::{ColumnData, campaign_col, hive, run_col, stage_col};
+
 /// A mean with its error bar (the standard deviation over realizations, as in the paper's figures).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Stat {
@@ -63,4 +65,76 @@ impl EnsembleRow {
         let aw = self.amplitude * self.omega;
         1.0 + aw * aw / (2.0 * self.zcm.mean)
     }
+}
+
+/// Column `name` of `columns` (laid out as `schema`) as f64.
+fn column_f64(columns: &[ColumnData], schema: &arrow::datatypes::SchemaRef, name: &str) -> Vec<f64> {
+    let k = schema.index_of(name).expect("column of the schema");
+    match &columns[k] {
+        ColumnData::F64(v) => v.clone(),
+        ColumnData::U32(v) => v.iter().map(|&x| f64::from(x)).collect(),
+        ColumnData::Str(_) => unreachable!("no string columns in the ensemble schema"),
+    }
+}
+
+/// The ensemble table (columns laid out as `schema`) as rows.
+pub fn ensemble_rows(columns: &[ColumnData], schema: &arrow::datatypes::SchemaRef) -> Vec<EnsembleRow> {
+    let get = |name: &str| column_f64(columns, schema, name);
+    let stat = |name: &str| {
+        let (m, e) = (get(name), get(&campaign_col::err(name)));
+        m.into_iter()
+            .zip(e)
+            .map(|(mean, err)| Stat { mean, err })
+            .collect::<Vec<_>>()
+    };
+    let (w, h, n, gi) = (
+        get(hive::WIDTH),
+        get(hive::HEIGHT),
+        get(campaign_col::N_GRAINS),
+        get(run_col::GAMMA_INDEX),
+    );
+    let (g, a, o, e2) = (
+        get(run_col::GAMMA),
+        get(run_col::AMPLITUDE),
+        get(run_col::OMEGA),
+        get(campaign_col::EPS_EQ2),
+    );
+    let (re, cf, na) = (
+        get(campaign_col::REALIZATIONS),
+        get(campaign_col::CONFIGS),
+        get(campaign_col::N_A),
+    );
+    let phi = stat(&campaign_col::mean(stage_col::PHI_CONF));
+    let dphi = stat(&campaign_col::fluct(stage_col::PHI_CONF));
+    let dphi_s = stat(&campaign_col::scaled(stage_col::PHI_CONF));
+    let tr = stat(&campaign_col::mean(stage_col::TR_SIGMA));
+    let dtr = stat(&campaign_col::fluct(stage_col::TR_SIGMA));
+    let dtr_s = stat(&campaign_col::scaled(stage_col::TR_SIGMA));
+    let eps = stat(&campaign_col::mean(campaign_col::EPS_MEASURED));
+    let zcm = stat(&campaign_col::mean(stage_col::Z_CM));
+    let flag = get(campaign_col::STATIONARY);
+    (0..w.len())
+        .map(|k| EnsembleRow {
+            width: w[k],
+            height: h[k],
+            n_grains: n[k] as u32,
+            gamma_index: gi[k] as u32,
+            gamma: g[k],
+            amplitude: a[k],
+            omega: o[k],
+            realizations: re[k] as u32,
+            configs: cf[k] as u32,
+            n_a: na[k],
+            phi: phi[k],
+            dphi: dphi[k],
+            dphi_sqrt_na: dphi_s[k],
+            tr: tr[k],
+            dtr: dtr[k],
+            dtr_sqrt_na: dtr_s[k],
+            eps_eq2: e2[k],
+            eps_measured: eps[k],
+            zcm: zcm[k],
+            non_stationary: flag[k] == 0.0,
+        })
+        .collect()
 }

@@ -12,7 +12,7 @@ use polars::prelude::*;
 use rayon::prelude::*;
 
 use crate::analysis::stages::{Columns, find_runs};
-use crate::ensemble::rows::{EnsembleRow, Stat};
+use crate::ensemble::rows::{EnsembleRow, ensemble_rows};
 use crate::ensemble::windows;
 use crate::error::{Error, Result};
 use crate::io::run_dir::{hive_keys, read_run_info};
@@ -69,7 +69,7 @@ fn run_key(dir: &Path) -> Result<RunKey> {
     })
 }
 
-fn polars_err(path: &Path) -> impl Fn(PolarsError) -> Error + '_ {
+pub(super) fn polars_err(path: &Path) -> impl Fn(PolarsError) -> Error + '_ {
     move |e| Error::Format {
         path: path.to_path_buf(),
         what: format!("polars: {e}"),
@@ -403,7 +403,8 @@ fn missing_realizations(runs: &[RunKey]) -> Vec<String> {
     out
 }
 
-fn f64_values(df: &DataFrame, name: &str, tree: &Path) -> Result<Vec<f64>> {
+/// Column `name` of a frame as f64 (missing values as NaN), errors naming the tree.
+pub(super) fn f64_values(df: &DataFrame, name: &str, tree: &Path) -> Result<Vec<f64>> {
     let c = df.column(name).map_err(polars_err(tree))?;
     let c = c.cast(&DataType::Float64).map_err(polars_err(tree))?;
     let a = c.f64().map_err(polars_err(tree))?;
@@ -527,78 +528,6 @@ fn frame_columns(df: &DataFrame, schema: &arrow::datatypes::SchemaRef, tree: &Pa
                     ColumnData::F64(c.f64().map_err(polars_err(tree))?.into_no_null_iter().collect())
                 }
             })
-        })
-        .collect()
-}
-
-/// Column `name` of `columns` (laid out as `schema`) as f64.
-fn column_f64(columns: &Columns, schema: &arrow::datatypes::SchemaRef, name: &str) -> Vec<f64> {
-    let k = schema.index_of(name).expect("column of the schema");
-    match &columns[k] {
-        ColumnData::F64(v) => v.clone(),
-        ColumnData::U32(v) => v.iter().map(|&x| f64::from(x)).collect(),
-        ColumnData::Str(_) => unreachable!("no string columns in the ensemble schema"),
-    }
-}
-
-/// The ensemble table (columns laid out as `schema`) as rows.
-pub fn ensemble_rows(columns: &Columns, schema: &arrow::datatypes::SchemaRef) -> Vec<EnsembleRow> {
-    let get = |name: &str| column_f64(columns, schema, name);
-    let stat = |name: &str| {
-        let (m, e) = (get(name), get(&campaign_col::err(name)));
-        m.into_iter()
-            .zip(e)
-            .map(|(mean, err)| Stat { mean, err })
-            .collect::<Vec<_>>()
-    };
-    let (w, h, n, gi) = (
-        get(hive::WIDTH),
-        get(hive::HEIGHT),
-        get(campaign_col::N_GRAINS),
-        get(run_col::GAMMA_INDEX),
-    );
-    let (g, a, o, e2) = (
-        get(run_col::GAMMA),
-        get(run_col::AMPLITUDE),
-        get(run_col::OMEGA),
-        get(campaign_col::EPS_EQ2),
-    );
-    let (re, cf, na) = (
-        get(campaign_col::REALIZATIONS),
-        get(campaign_col::CONFIGS),
-        get(campaign_col::N_A),
-    );
-    let phi = stat(&campaign_col::mean(stage_col::PHI_CONF));
-    let dphi = stat(&campaign_col::fluct(stage_col::PHI_CONF));
-    let dphi_s = stat(&campaign_col::scaled(stage_col::PHI_CONF));
-    let tr = stat(&campaign_col::mean(stage_col::TR_SIGMA));
-    let dtr = stat(&campaign_col::fluct(stage_col::TR_SIGMA));
-    let dtr_s = stat(&campaign_col::scaled(stage_col::TR_SIGMA));
-    let eps = stat(&campaign_col::mean(campaign_col::EPS_MEASURED));
-    let zcm = stat(&campaign_col::mean(stage_col::Z_CM));
-    let flag = get(campaign_col::STATIONARY);
-    (0..w.len())
-        .map(|k| EnsembleRow {
-            width: w[k],
-            height: h[k],
-            n_grains: n[k] as u32,
-            gamma_index: gi[k] as u32,
-            gamma: g[k],
-            amplitude: a[k],
-            omega: o[k],
-            realizations: re[k] as u32,
-            configs: cf[k] as u32,
-            n_a: na[k],
-            phi: phi[k],
-            dphi: dphi[k],
-            dphi_sqrt_na: dphi_s[k],
-            tr: tr[k],
-            dtr: dtr[k],
-            dtr_sqrt_na: dtr_s[k],
-            eps_eq2: e2[k],
-            eps_measured: eps[k],
-            zcm: zcm[k],
-            non_stationary: flag[k] == 0.0,
         })
         .collect()
 }

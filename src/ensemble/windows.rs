@@ -8,22 +8,9 @@ use std::path::Path;
 use polars::prelude::*;
 
 use crate::ensemble::stationarity::{self, Window};
-use crate::error::{Error, Result};
+use crate::ensemble::statistics::{f64_values as f64s, polars_err};
+use crate::error::Result;
 use crate::io::schema::{ColumnData, campaign_col, hive, run_col};
-
-fn polars_err(path: &Path) -> impl Fn(PolarsError) -> Error + '_ {
-    move |e| Error::Format {
-        path: path.to_path_buf(),
-        what: format!("polars: {e}"),
-    }
-}
-
-fn f64s(df: &DataFrame, name: &str, tree: &Path) -> Result<Vec<f64>> {
-    let c = df.column(name).map_err(polars_err(tree))?;
-    let c = c.cast(&DataType::Float64).map_err(polars_err(tree))?;
-    let a = c.f64().map_err(polars_err(tree))?;
-    Ok(a.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
-}
 
 /// (L, h, Γ index) of a row, ordered as the tables are.
 type Point = (u64, u64, u32);

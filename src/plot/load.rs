@@ -6,7 +6,7 @@ use std::path::Path;
 use crate::analysis::layer::LayerParams;
 use crate::analysis::stages::read_input;
 use crate::ensemble::rows::EnsembleRow;
-use crate::ensemble::statistics::ensemble_rows;
+use crate::ensemble::rows::ensemble_rows;
 use crate::error::{Error, Result};
 use crate::io::parquet::read_metadata;
 use crate::io::schema::{self, ColumnData, run_col, stage_col};

@@ -8,7 +8,7 @@
 
 use super::rules::{self, Outcome};
 use super::stats::{bootstrap_indices, quantile, t_quantile};
-use super::{Axis, Detail, Finding, Q, System, Verdict, group_by, num, pm};
+use super::{Axis, Detail, Finding, Q, System, Verdict, combine, group_by, num, pm};
 
 const F4A: &str = "ε of Eq. 2 collapses φ of columns of different height better than Γ does (Fig. 8a)";
 const F4B: &str = "ε does not collapse Tr Σ at low ε: taller columns give a smaller −Tr Σ (Fig. 8b)";
@@ -287,21 +287,13 @@ fn f4b(groups: &[Vec<&System>]) -> Finding {
             });
         }
     }
-    let verdict = if verdicts.is_empty() {
+    let verdict = combine(
+        verdicts,
         Verdict::NotResolved(
             "no matched ε: the ramp's Γ steps must be in ratio √(h_tall / h_short) (pipelines/findings.toml)"
                 .into(),
-        )
-    } else if verdicts.contains(&Verdict::NotReproduced) {
-        Verdict::NotReproduced
-    } else if verdicts.iter().all(|v| *v == Verdict::Reproduced) {
-        Verdict::Reproduced
-    } else {
-        verdicts
-            .into_iter()
-            .find(|v| matches!(v, Verdict::NotResolved(_)))
-            .expect("one")
-    };
+        ),
+    );
     Finding {
         id: "F4b",
         section: "V",

@@ -140,6 +140,23 @@ pub fn findings(inputs: &Inputs) -> Vec<Finding> {
     .collect()
 }
 
+/// One verdict from several (per height, per width): not reproduced when one is, reproduced when all
+/// are, else the first unresolved; `none` when there are none.
+fn combine(verdicts: Vec<Verdict>, none: Verdict) -> Verdict {
+    if verdicts.is_empty() {
+        none
+    } else if verdicts.contains(&Verdict::NotReproduced) {
+        Verdict::NotReproduced
+    } else if verdicts.iter().all(|v| *v == Verdict::Reproduced) {
+        Verdict::Reproduced
+    } else {
+        verdicts
+            .into_iter()
+            .find(|v| matches!(v, Verdict::NotResolved(_)))
+            .expect("one unresolved")
+    }
+}
+
 /// Systems grouped by a key (bits of h or of L), each group sorted by the other dimension.
 fn group_by(systems: &[System], by_height: bool) -> Vec<Vec<&System>> {
     let mut groups: std::collections::BTreeMap<u64, Vec<&System>> = Default::default();

@@ -4,7 +4,7 @@
 use super::equivalence::{Difference, differences, equivalence};
 use super::rules::{self, Outcome};
 use super::stats::{bootstrap_indices, quantile};
-use super::{Detail, Finding, Q, System, Verdict, group_by, num};
+use super::{Detail, Finding, Q, System, Verdict, combine, group_by, num};
 
 const F2: &str =
     "φ and Tr Σ do not depend on the cell width for L ≳ 50 d at a given height (Figs. 3b–c, 4b–c; Sec. VI)";
@@ -116,16 +116,10 @@ pub fn f2_width(systems: &[System]) -> Vec<Finding> {
             ),
         });
     }
-    let verdict = if verdicts.contains(&Verdict::NotReproduced) {
-        Verdict::NotReproduced
-    } else if verdicts.iter().all(|v| *v == Verdict::Reproduced) {
-        Verdict::Reproduced
-    } else {
-        verdicts
-            .into_iter()
-            .find(|v| matches!(v, Verdict::NotResolved(_)))
-            .expect("one unresolved")
-    };
+    let verdict = combine(
+        verdicts,
+        Verdict::NotResolved("needs two widths at one height".into()),
+    );
     vec![Finding {
         id: "F2",
         section: "IV A, VI",
