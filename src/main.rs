@@ -7,7 +7,7 @@ fn main() -> std::process::ExitCode {
     match tapas::cli::run(cli) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", tapas::cli::error_text(&e));
             std::process::ExitCode::FAILURE
         }
     }

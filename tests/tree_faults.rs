@@ -1,6 +1,7 @@
-//! The tree-level commands (`ensemble`, `plot`, `report`) killed with SIGKILL at 20 moments on the
-//! committed sample: every output is afterwards either as it was before the kill or complete (the bytes
-//! of an uninterrupted run), never partial; a rerun then completes it.
+//! The tree-level commands (`ensemble`, `plot`, `report`) on the committed sample, killed with SIGKILL at
+//! 20 moments and run on a full disk: every output is afterwards either as it was before or complete (the
+//! bytes of an uninterrupted run), never partial; a full disk is an error naming the file; a rerun then
+//! completes every output.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -33,7 +34,7 @@ fn outputs(tree: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
         for e in entries {
             let p = e.unwrap().path();
             let name = p.file_name().unwrap().to_string_lossy().into_owned();
-            if p.is_file() && !name.contains(".tmp") && name != ".lock" {
+            if p.is_file() && !name.contains(".tmp") && !name.ends_with(".lock") {
                 out.insert(p.clone(), std::fs::read(&p).unwrap());
             }
         }
@@ -41,15 +42,14 @@ fn outputs(tree: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     out
 }
 
-#[test]
-fn killed_tree_commands_leave_each_output_as_it_was_or_complete() {
+/// The sample copied to `tree` with every per-run stage run for two layers (D5_T3_M2, D3_T8_M2), and the
+/// tree-level commands on it, in the order they depend on each other.
+fn prepared_tree(tree: &Path) -> Vec<Vec<String>> {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/sample/tree");
-    let tree = std::env::temp_dir().join(format!("tapas-tree-faults-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&tree);
-    copy_tree(&src, &tree);
+    let _ = std::fs::remove_dir_all(tree);
+    copy_tree(&src, tree);
     let t = tree.to_str().unwrap().to_string();
-    let figs = tree.join("figures");
-    let f = figs.to_str().unwrap().to_string();
+    let f = tree.join("figures").to_str().unwrap().to_string();
     tapas(&["surface", &t]);
     tapas(&["stress", &t]);
     for (d, th) in [("5", "3"), ("3", "8")] {
@@ -58,7 +58,7 @@ fn killed_tree_commands_leave_each_output_as_it_was_or_complete() {
         tapas(&["voronoi", &t, "--layer", &name]);
         tapas(&["observables", &t, "--layer", &name]);
     }
-    let commands: Vec<Vec<String>> = [
+    [
         vec!["ensemble", &t, "--layer", "D5_T3_M2", "--k-avg", "4"],
         vec!["ensemble", &t, "--layer", "D3_T8_M2", "--k-avg", "4"],
         vec![
@@ -86,31 +86,42 @@ fn killed_tree_commands_leave_each_output_as_it_was_or_complete() {
     ]
     .iter()
     .map(|c| c.iter().map(|s| s.to_string()).collect())
-    .collect();
+    .collect()
+}
+
+/// Whether output `p` is written by command `k` of [`prepared_tree`].
+fn written_by(k: usize, p: &Path) -> bool {
+    let n = p.file_name().unwrap().to_string_lossy().into_owned();
+    match k {
+        0 => n.contains("_D5_T3_M2."),
+        1 => n.contains("_D3_T8_M2."),
+        2 => n.starts_with("fig"),
+        _ => {
+            n.starts_with("report.")
+                || ["pressure_depth", "thickness_sweep", "flat_layer"]
+                    .iter()
+                    .any(|f| n.starts_with(f))
+        }
+    }
+}
+
+fn run(c: &[String]) {
+    tapas(&c.iter().map(String::as_str).collect::<Vec<_>>());
+}
+
+#[test]
+fn killed_tree_commands_leave_each_output_as_it_was_or_complete() {
+    let tree = std::env::temp_dir().join(format!("tapas-tree-faults-{}", std::process::id()));
+    let commands = prepared_tree(&tree);
     // The complete outputs, and how long each command takes.
     let mut took = Vec::new();
     for c in &commands {
         let t0 = Instant::now();
-        tapas(&c.iter().map(String::as_str).collect::<Vec<_>>());
+        run(c);
         took.push(t0.elapsed());
     }
     let complete = outputs(&tree);
     assert!(complete.len() > 20, "{} outputs", complete.len());
-    // Which outputs each command writes, by name.
-    let mine = |k: usize, p: &Path| {
-        let n = p.file_name().unwrap().to_string_lossy().into_owned();
-        match k {
-            0 => n.contains("_D5_T3_M2."),
-            1 => n.contains("_D3_T8_M2."),
-            2 => n.starts_with("fig"),
-            _ => {
-                n.starts_with("report.")
-                    || ["pressure_depth", "thickness_sweep", "flat_layer"]
-                        .iter()
-                        .any(|f| n.starts_with(f))
-            }
-        }
-    };
     // Each kill starts from the complete tree; every other time the command's own outputs are removed
     // first, so "as before" is sometimes "absent". Moments spread over the command's duration, in a fixed
     // sequence so that a failure is repeatable.
@@ -119,7 +130,7 @@ fn killed_tree_commands_leave_each_output_as_it_was_or_complete() {
         let k = (i as usize) % commands.len();
         for (p, bytes) in &complete {
             std::fs::write(p, bytes).unwrap();
-            if i % 2 == 0 && mine(k, p) {
+            if i % 2 == 0 && written_by(k, p) {
                 std::fs::remove_file(p).unwrap();
             }
         }
@@ -157,8 +168,161 @@ fn killed_tree_commands_leave_each_output_as_it_was_or_complete() {
         std::fs::remove_file(p).unwrap();
     }
     for c in &commands {
-        tapas(&c.iter().map(String::as_str).collect::<Vec<_>>());
+        run(c);
     }
     assert_eq!(outputs(&tree), complete);
+    let _ = std::fs::remove_dir_all(&tree);
+}
+
+fn is_root() -> bool {
+    Command::new("id")
+        .arg("-u")
+        .output()
+        .map(|o| o.stdout.starts_with(b"0\n"))
+        .unwrap_or(false)
+}
+
+/// Fills the file system holding `dir` with one file, until the kernel says it is full.
+fn fill(dir: &Path) -> PathBuf {
+    use std::io::Write;
+    let p = dir.join("filler");
+    let mut f = std::fs::File::create(&p).unwrap();
+    let block = vec![0u8; 4096];
+    while f.write_all(&block).is_ok() {}
+    let _ = f.sync_all();
+    p
+}
+
+#[test]
+fn a_full_disk_under_tree_commands_is_an_error_naming_the_file_and_leaves_no_partial_output() {
+    if !is_root() {
+        // Mounting a small file system needs root (CI runs as root, where this test is mandatory).
+        eprintln!("skipped: not root, cannot mount a small tmpfs");
+        return;
+    }
+    let base = std::env::temp_dir().join(format!("tapas-tree-disk-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let mnt = base.join("small");
+    std::fs::create_dir_all(&mnt).unwrap();
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=64m", "tmpfs", mnt.to_str().unwrap()])
+        .status()
+        .unwrap();
+    assert!(mounted.success(), "mount of a 64 MB tmpfs failed");
+    let tree = mnt.join("tree");
+    let result = || {
+        let commands = prepared_tree(&tree);
+        for c in &commands {
+            run(c);
+        }
+        let complete = outputs(&tree);
+        for (k, c) in commands.iter().enumerate() {
+            // The command's own outputs removed, the disk filled: nothing of them may appear.
+            for p in complete.keys().filter(|p| written_by(k, p)) {
+                std::fs::remove_file(p).unwrap();
+            }
+            let before = outputs(&tree);
+            let filler = fill(&mnt);
+            let o = Command::new(TAPAS).args(c).output().unwrap();
+            let err = String::from_utf8_lossy(&o.stderr).into_owned();
+            assert_eq!(o.status.code(), Some(1), "{c:?}: {err}");
+            assert!(!err.contains("panicked"), "{c:?}: {err}");
+            assert!(
+                err.contains(tree.to_str().unwrap()) && err.contains("No space left on device"),
+                "{c:?}: {err}"
+            );
+            assert_eq!(outputs(&tree), before, "{c:?} left a partial output");
+            let stray: Vec<_> = walk(&tree)
+                .into_iter()
+                .filter(|p| p.to_string_lossy().contains(".tmp"))
+                .collect();
+            assert!(stray.is_empty(), "{c:?} left temporary files {stray:?}");
+            println!("{}: {}", c[0], err.lines().last().unwrap_or(""));
+            // Space is back: the rerun makes the complete outputs.
+            std::fs::remove_file(filler).unwrap();
+            run(c);
+        }
+        assert_eq!(outputs(&tree), complete);
+    };
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(result));
+    let _ = Command::new("umount").arg(&mnt).status();
+    if let Err(e) = r {
+        std::panic::resume_unwind(e);
+    }
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+/// Every file under `dir`.
+fn walk(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// Holds `path` locked as a writer does (flock through `File::try_lock`), until dropped.
+fn hold(path: &Path, exclusive: bool) -> std::fs::File {
+    let f = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(path)
+        .unwrap();
+    if exclusive {
+        f.try_lock().unwrap();
+    } else {
+        f.try_lock_shared().unwrap();
+    }
+    f
+}
+
+#[test]
+fn tree_commands_refuse_what_another_process_writes_and_say_what_and_who() {
+    let tree = std::env::temp_dir().join(format!("tapas-tree-locks-{}", std::process::id()));
+    let commands = prepared_tree(&tree);
+    let refused = |c: &[String], what: &Path| {
+        let o = Command::new(TAPAS).args(c).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(1), "{c:?}: {err}");
+        assert!(
+            err.contains(&format!("{}: in use by", what.display())),
+            "{c:?}: {err}"
+        );
+        assert_eq!(err.matches("in use by").count(), 1, "{err}");
+    };
+    let runs: Vec<PathBuf> = walk(&tree)
+        .into_iter()
+        .filter(|p| p.ends_with("taps.parquet"))
+        .map(|p| p.parent().unwrap().to_path_buf())
+        .collect();
+    // A run being simulated or resumed: no tree-level command reads it.
+    let writer = hold(&runs[1].join(".lock"), true);
+    refused(&commands[0], &runs[1]);
+    drop(writer);
+    run(&commands[0]);
+    run(&commands[1]);
+    // A layer's tables being rewritten: plot and report wait for them, another layer's ensemble does not.
+    let table = tree.join("ensemble_D3_T8_M2.parquet");
+    let writer = hold(&tree.join(".ensemble_D3_T8_M2.parquet.lock"), true);
+    refused(&commands[2], &table);
+    refused(&commands[3], &table);
+    run(&commands[0]);
+    drop(writer);
+    // Tables being read: a second ensemble of that layer is refused; figures being written: report too.
+    let reader = hold(&tree.join(".ensemble_D5_T3_M2.parquet.lock"), false);
+    refused(&commands[0], &tree.join("ensemble_D5_T3_M2.parquet"));
+    run(&commands[2]);
+    drop(reader);
+    let figures = tree.join("figures");
+    let plotting = hold(&figures.join(".lock"), true);
+    refused(&commands[3], &figures);
+    drop(plotting);
+    run(&commands[3]);
     let _ = std::fs::remove_dir_all(&tree);
 }

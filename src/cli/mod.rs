@@ -75,6 +75,21 @@ pub enum Command {
     /// What a run directory or campaign tree holds: systems, realizations, taps, flags, stages, sizes.
     Info(InfoArgs),
 }
+/// An error and its causes on one line, each said once: a cause whose text its parent already quotes
+/// (`path: No space left on device` above `No space left on device`) is left out.
+pub fn error_text(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let c = cause.to_string();
+        if text.is_empty() {
+            text = c;
+        } else if !text.contains(&c) {
+            text = format!("{text}: {c}");
+        }
+    }
+    text
+}
+
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
@@ -99,5 +114,18 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Import(a) => interop::run_import(&a),
         Command::Export(a) => interop::run_export(&a),
         Command::Info(a) => interop::run_info(&a),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn an_error_chain_says_each_cause_once() {
+        let io = std::io::Error::from_raw_os_error(28);
+        let e: anyhow::Error = crate::error::Error::io("t/a.parquet", io).into();
+        let text = super::error_text(&e);
+        assert_eq!(text, "t/a.parquet: No space left on device (os error 28)");
+        let e = anyhow::anyhow!("inner cause").context("outer");
+        assert_eq!(super::error_text(&e), "outer: inner cause");
     }
 }

@@ -7,6 +7,7 @@ use clap::Args;
 
 use crate::ensemble::findings::{self, Inputs, Q, System, depth, stationary};
 use crate::ensemble::report::{Context, tally, write_report};
+use crate::io::lock::TreeLocks;
 use crate::io::run_dir::{find_runs, read_run_info};
 use crate::io::schema;
 
@@ -190,6 +191,16 @@ pub fn run(a: &ReportArgs) -> anyhow::Result<()> {
     let tree = &a.path;
     let figures_dir = a.figures.clone().unwrap_or_else(|| tree.join("figures"));
     let out = a.out.clone().unwrap_or_else(|| figures_dir.clone());
+    // Shared on every run and layer read, exclusive on the directories written.
+    let mut locks = TreeLocks::default();
+    locks.read_runs(&find_runs(tree)?)?;
+    for layer in layers_with_tables(tree)? {
+        locks.read(&tree.join(schema::ensemble_file(&layer)))?;
+    }
+    locks.write_dir(&figures_dir)?;
+    if out != figures_dir {
+        locks.write_dir(&out)?;
+    }
     let (means_all, mut notes) = findings::read_systems(tree, &a.layer)?;
     let (fluct_all, n2) = findings::read_systems(tree, &a.fluct_layer)?;
     notes.extend(n2);

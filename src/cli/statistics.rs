@@ -10,6 +10,7 @@ use crate::analysis::stages::find_runs;
 use crate::ensemble::collapse::{CollapseRow, collapse};
 use crate::ensemble::statistics::{EnsembleParams, ensemble};
 use crate::ensemble::summary;
+use crate::io::lock::TreeLocks;
 use crate::io::parquet::write_table;
 use crate::io::schema;
 use crate::plot::figures;
@@ -52,6 +53,10 @@ pub struct PlotArgs {
 
 pub(super) fn stage_ensemble(a: &EnsembleArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
+    // One writer of a layer's tables; no run read beside its writer (other layers run side by side).
+    let mut locks = TreeLocks::default();
+    locks.read_runs(&find_runs(&a.path)?)?;
+    locks.write(&a.path.join(schema::ensemble_file(&a.layer)))?;
     let p = EnsembleParams {
         layer: a.layer.clone(),
         k_avg: a.k_avg,
@@ -132,12 +137,17 @@ fn collapse_columns(rows: &[CollapseRow]) -> Vec<schema::ColumnData> {
 pub(super) fn stage_plot(a: &PlotArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
     let out = a.out.clone().unwrap_or_else(|| a.path.join("figures"));
-    let means = read_ensemble(&a.path.join(schema::ensemble_file(&a.layer)))?;
     let fl = a.fluct_layer.as_deref().unwrap_or(&a.layer);
+    let runs = find_runs(&a.path)?;
+    let mut locks = TreeLocks::default();
+    locks.read_runs(&runs)?;
+    locks.read(&a.path.join(schema::ensemble_file(&a.layer)))?;
+    locks.read(&a.path.join(schema::ensemble_file(fl)))?;
+    locks.write_dir(&out)?;
+    let means = read_ensemble(&a.path.join(schema::ensemble_file(&a.layer)))?;
     let fluct = read_ensemble(&a.path.join(schema::ensemble_file(fl)))?;
     // The paper's Fig. 2: the widest system's (then tallest's) first realization, last configuration. Read
     // before any figure is written, so a bad input leaves every figure as it was.
-    let runs = find_runs(&a.path)?;
     let mut sized = Vec::new();
     for d in &runs {
         let c = crate::io::run_dir::read_run_info(d)?;

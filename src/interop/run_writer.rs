@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
-use crate::io::lock::{Access, lock_future_dir};
+use crate::io::lock::{Access, lock_beside};
 use crate::io::parquet::write_table;
 use crate::io::run_dir::{RUN_TOML, atomic_write};
 use crate::io::schema::{self, ContactRow, TapRow, configs_batch, contacts_batch, hive, taps_batch};
@@ -111,7 +111,7 @@ pub(super) fn write_run(
     if let Some(parent) = opts.out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
     }
-    let _lock = lock_future_dir(&opts.out, Access::Exclusive)?;
+    let _lock = lock_beside(&opts.out, Access::Exclusive)?;
     let stage = staging_dir(opts)?;
     let result = (|| {
         let toml_text = format!(

@@ -3,9 +3,10 @@
 //! or is killed (a `kill -9` leaves no stale lock). The holder writes its pid, host and start time into
 //! the file, so a second writer's error names who holds it and since when.
 //!
-//! Writers (`simulate`, `--resume`, `campaign`, `import`) take it exclusive; the stages that only add
-//! their own files (the per-run stages, `ensemble`, `plot`, `report`) take it shared, so several of them
-//! run at once (as `make -j` does) but never beside a writer.
+//! Writers (`simulate`, `--resume`, `campaign`, `import`) take it exclusive; the per-run stages, which
+//! only add their own files, take it shared, so several of them run at once (as `make -j` does) but never
+//! beside a writer. The tree-level commands (`ensemble`, `plot`, `report`) hold [`TreeLocks`]: shared on
+//! every run and table set they read, exclusive on the table set or figures directory they write.
 
 use std::fs::{File, OpenOptions, TryLockError};
 use std::io::{Read, Seek, SeekFrom, Write};
@@ -45,13 +46,14 @@ fn now() -> u64 {
         .map_or(0, |d| d.as_secs())
 }
 
-/// The holder recorded in a lock file: "pid 123 on host since 2026-12-21 10:00:00 UTC".
+/// The holder recorded in a lock file: "pid 123 on host since 2026-12-21 10:00:00 UTC". A record left by
+/// a holder that has ended on this host (a lock file outlives its holders) names nobody.
 fn describe_holder(text: &str) -> String {
     let mut it = text.split_whitespace();
     match (it.next(), it.next(), it.next()) {
-        (Some(pid), Some(host), Some(since)) => {
+        (Some(pid), Some(host_), Some(since)) if host_ != host() || Path::new("/proc").join(pid).exists() => {
             let since = since.parse::<u64>().map_or_else(|_| since.to_string(), utc);
-            format!("pid {pid} on {host} since {since}")
+            format!("pid {pid} on {host_} since {since}")
         }
         _ => "another process (no holder recorded)".into(),
     }
@@ -83,13 +85,47 @@ pub fn lock_dir(dir: &Path, access: Access) -> Result<DirLock> {
     lock_at(&dir.join(LOCK_FILE), dir, access)
 }
 
-/// The lock of a directory that does not exist yet (an import builds it elsewhere and renames it into
-/// place): the file `.<name>.lock` beside it.
-pub fn lock_future_dir(dir: &Path, access: Access) -> Result<DirLock> {
+/// The lock of a path that is replaced whole rather than written in place (a run directory an import
+/// builds elsewhere and renames into place, a layer's ensemble tables): the file `.<name>.lock` beside it.
+pub fn lock_beside(path: &Path, access: Access) -> Result<DirLock> {
     let mut name = std::ffi::OsString::from(".");
-    name.push(dir.file_name().unwrap_or_default());
+    name.push(path.file_name().unwrap_or_default());
     name.push(".lock");
-    lock_at(&dir.with_file_name(name), dir, access)
+    lock_at(&path.with_file_name(name), path, access)
+}
+
+/// The locks a tree-level command holds until it ends: shared on what it reads, exclusive on what it
+/// writes. Every lock is tried without waiting, so two commands never wait on each other.
+#[derive(Debug, Default)]
+pub struct TreeLocks(Vec<DirLock>);
+
+impl TreeLocks {
+    /// Shared locks on the runs read, so none is read while its writer (a simulation, a resume) runs.
+    pub fn read_runs(&mut self, runs: &[PathBuf]) -> Result<()> {
+        for r in runs {
+            self.0.push(lock_dir(r, Access::Shared)?);
+        }
+        Ok(())
+    }
+
+    /// A shared lock on a table set (named by one of its files) that another command writes.
+    pub fn read(&mut self, table: &Path) -> Result<()> {
+        self.0.push(lock_beside(table, Access::Shared)?);
+        Ok(())
+    }
+
+    /// The exclusive lock on a table set this command writes (named by one of its files).
+    pub fn write(&mut self, table: &Path) -> Result<()> {
+        self.0.push(lock_beside(table, Access::Exclusive)?);
+        Ok(())
+    }
+
+    /// The exclusive lock on an output directory, created if missing.
+    pub fn write_dir(&mut self, dir: &Path) -> Result<()> {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        self.0.push(lock_dir(dir, Access::Exclusive)?);
+        Ok(())
+    }
 }
 
 fn lock_at(path: &Path, dir: &Path, access: Access) -> Result<DirLock> {
@@ -117,14 +153,14 @@ fn lock_at(path: &Path, dir: &Path, access: Access) -> Result<DirLock> {
         }
         Err(TryLockError::Error(e)) => return Err(Error::io(&path, e)),
     }
-    if access == Access::Exclusive {
-        let record = format!("{} {} {}\n", std::process::id(), host(), now());
-        let written = file
-            .set_len(0)
-            .and_then(|()| file.seek(SeekFrom::Start(0)))
-            .and_then(|_| file.write_all(record.as_bytes()));
-        written.map_err(|e| Error::io(&path, e))?;
-    }
+    // Every holder records itself (readers too, the last one standing for them all). Fixed-width fields,
+    // so two readers writing at once leave one whole record, never a mix of two lengths.
+    let record = format!("{:>10} {:<64} {:>20}\n", std::process::id(), host(), now());
+    let written = file
+        .seek(SeekFrom::Start(0))
+        .and_then(|_| file.write_all(record.as_bytes()))
+        .and_then(|()| file.set_len(record.len() as u64));
+    written.map_err(|e| Error::io(&path, e))?;
     Ok(DirLock {
         _file: file,
         dir: dir.to_path_buf(),
@@ -156,12 +192,35 @@ mod tests {
     fn a_directory_to_come_is_locked_beside_it() {
         let d = TestDir::new("lock-future");
         let run = d.0.join("realization=0");
-        let held = lock_future_dir(&run, Access::Exclusive).unwrap();
+        let held = lock_beside(&run, Access::Exclusive).unwrap();
         assert!(d.0.join(".realization=0.lock").is_file() && !run.exists());
-        let e = lock_future_dir(&run, Access::Exclusive).unwrap_err().to_string();
+        let e = lock_beside(&run, Access::Exclusive).unwrap_err().to_string();
         assert!(e.contains("realization=0") && e.contains("in use by pid"), "{e}");
         drop(held);
-        assert!(lock_future_dir(&run, Access::Exclusive).is_ok());
+        assert!(lock_beside(&run, Access::Exclusive).is_ok());
+    }
+
+    #[test]
+    fn tree_readers_share_and_exclude_the_writer_of_what_they_read() {
+        let d = TestDir::new("lock-tree");
+        let (run, table) = (d.0.join("run"), d.0.join("ensemble_A.parquet"));
+        std::fs::create_dir_all(&run).unwrap();
+        let mut plot = TreeLocks::default();
+        plot.read_runs(std::slice::from_ref(&run)).unwrap();
+        plot.read(&table).unwrap();
+        plot.write_dir(&d.0.join("figures")).unwrap();
+        // A second reader of the same tables is welcome; their writer and a resume of the run are not.
+        TreeLocks::default().read(&table).unwrap();
+        let e = TreeLocks::default().write(&table).unwrap_err().to_string();
+        assert!(e.contains("ensemble_A.parquet: in use by pid"), "{e}");
+        assert!(lock_dir(&run, Access::Exclusive).is_err());
+        assert!(TreeLocks::default().write_dir(&d.0.join("figures")).is_err());
+        // Another layer's tables are free.
+        TreeLocks::default()
+            .write(&d.0.join("ensemble_B.parquet"))
+            .unwrap();
+        drop(plot);
+        TreeLocks::default().write(&table).unwrap();
     }
 
     #[test]
@@ -172,5 +231,10 @@ mod tests {
             describe_holder("42 node7 0\n"),
             "pid 42 on node7 since 1970-01-01 00:00:00 UTC"
         );
+        // A holder of this host that has ended is not named (pids stay below 2^22 on Linux).
+        let ended = format!("999999999 {} 0", host());
+        assert_eq!(describe_holder(&ended), "another process (no holder recorded)");
+        let alive = format!("{} {} 0", std::process::id(), host());
+        assert!(describe_holder(&alive).starts_with("pid "));
     }
 }
