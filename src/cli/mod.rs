@@ -13,7 +13,7 @@ mod stages;
 mod statistics;
 
 pub use interop::{ExportCmd, ImportCmd, InfoArgs};
-pub use perf::{BenchArgs, BenchChainArgs, BenchLammpsArgs, LeversArgs};
+pub use perf::{BenchArgs, BenchChainArgs, BenchLammpsArgs, BenchSizesArgs, LeversArgs};
 pub use report::ReportArgs;
 pub use simulate::{CampaignArgs, SimulateArgs};
 pub use stages::{LayerArgs, LayerRef, PathArg, SurfaceArgs};
@@ -42,6 +42,9 @@ pub enum Command {
     /// Side by side with LAMMPS on the same model and pack, serially: particle-steps per CPU second, steps
     /// per tap, CPU seconds per static configuration, and the ratios.
     BenchLammps(BenchLammpsArgs),
+    /// How speed holds as the cell grows: packs of N = 546 to 38 376, tapas on 1 and 2 threads and LAMMPS
+    /// for the same steps, at rest and in a tap, repeated; ranges, and a figure.
+    BenchSizes(BenchSizesArgs),
     /// One realization: pour, settle, then the descending Γ ramp; every static configuration to Parquet.
     Simulate(SimulateArgs),
     /// Sizes × realizations into a hive-partitioned tree; skips finished runs, resumes unfinished ones.
@@ -97,6 +100,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::BenchChain(a) => perf::run_bench_chain(&a),
         Command::Levers(a) => perf::run_levers(&a),
         Command::BenchLammps(a) => perf::run_bench_lammps(&a),
+        Command::BenchSizes(a) => perf::run_bench_sizes(&a),
         Command::Simulate(a) => simulate::run_simulate(&a),
         Command::Campaign(a) => simulate::run_campaign_cmd(&a),
         Command::InitConfig => {

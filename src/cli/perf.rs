@@ -81,6 +81,41 @@ pub struct BenchLammpsArgs {
     pub out: Option<PathBuf>,
 }
 
+/// Flags of `tapas bench-sizes`.
+#[derive(Debug, Args)]
+pub struct BenchSizesArgs {
+    /// Grain counts timed, among 546, 2132, 8528 and 38376 (default: all).
+    #[arg(long, value_delimiter = ',')]
+    pub sizes: Vec<usize>,
+    /// Steps of one timed segment (short ones are repeated to last about --seconds).
+    #[arg(long, default_value_t = 3000)]
+    pub steps: u64,
+    /// Repetitions of the whole set, over which the ranges are given.
+    #[arg(long, default_value_t = 3)]
+    pub reps: usize,
+    /// Thread counts of tapas.
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    pub threads: Vec<usize>,
+    /// Phases timed: rest, tap.
+    #[arg(long, value_delimiter = ',', default_value = "rest,tap")]
+    pub phases: Vec<String>,
+    /// The LAMMPS binary.
+    #[arg(long, default_value = "lmp")]
+    pub lmp: PathBuf,
+    /// tapas only.
+    #[arg(long)]
+    pub no_lammps: bool,
+    /// Wall seconds one timing should last about.
+    #[arg(long, default_value_t = 2.0)]
+    pub seconds: f64,
+    /// Working directory: the packs (made once, reused), LAMMPS's files, the figure.
+    #[arg(long, default_value = "target/bench-sizes")]
+    pub dir: PathBuf,
+    /// Also write the table to this file (atomically).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
 /// Flags of `tapas levers`.
 #[derive(Debug, Args)]
 pub struct LeversArgs {
@@ -247,6 +282,62 @@ pub(super) fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
         a.taps,
         a.seed,
         a.jobs
+    );
+    print_and_save(&text, a.out.as_deref())
+}
+
+pub(super) fn run_bench_sizes(a: &BenchSizesArgs) -> anyhow::Result<()> {
+    use crate::perf::bench_sizes::{Options, SIZES, figure_series, measure, table};
+    use crate::perf::lammps_steps::Phase;
+    let cases: Vec<_> = if a.sizes.is_empty() {
+        SIZES.to_vec()
+    } else {
+        a.sizes
+            .iter()
+            .map(|&n| {
+                SIZES
+                    .iter()
+                    .copied()
+                    .find(|c| c.n() == n)
+                    .ok_or_else(|| crate::Error::Parameter {
+                        name: "--sizes".into(),
+                        value: n.to_string(),
+                        allowed: "546, 2132, 8528, 38376".into(),
+                    })
+            })
+            .collect::<crate::Result<_>>()?
+    };
+    let phases = a
+        .phases
+        .iter()
+        .map(|p| match p.as_str() {
+            "rest" => Ok(Phase::Rest),
+            "tap" => Ok(Phase::Tap),
+            _ => Err(crate::Error::Parameter {
+                name: "--phases".into(),
+                value: p.clone(),
+                allowed: "rest, tap".into(),
+            }),
+        })
+        .collect::<crate::Result<_>>()?;
+    let o = Options {
+        steps: a.steps.max(1),
+        reps: a.reps.max(1),
+        threads: a.threads.clone(),
+        phases,
+        lmp: (!a.no_lammps).then(|| a.lmp.clone()),
+        seconds: a.seconds,
+    };
+    let measured = measure(&cases, &o, &a.dir, &mut |l| eprintln!("bench-sizes: {l}"))?;
+    let figure = crate::plot::bench::scaling_figure(&figure_series(&measured), &a.dir, "bench-sizes")?;
+    let text = format!(
+        "{}\n{} steps per segment (short ones repeated to about {} s), {} repetitions, ranges over them; tapas from \
+         the settled pack's snapshot, LAMMPS `run` after `read_data` of the same pack (its Loop time). Figure: {}.\n",
+        table(&measured),
+        o.steps,
+        o.seconds,
+        o.reps,
+        figure[0].display()
     );
     print_and_save(&text, a.out.as_deref())
 }

@@ -18,7 +18,7 @@ use crate::perf::cputime;
 use crate::run::config::TapConfig;
 use crate::run::simulate::tap as run_tap;
 use crate::sim::pack::{StaticCriterion, settled_pack};
-use crate::sim::{Engine, Params};
+use crate::sim::{Engine, Kinematics, Params};
 
 /// The LAMMPS input; `-var` sets data, L, W, kn, kt, gn, gt, mu, dt, skin, omega, ncyc, thr, chk, grace,
 /// gamma (the list of Γ values: an index variable the outer loop steps through) and ntap.
@@ -135,17 +135,21 @@ pub fn prepared(sys: BenchSystem, seed: u64) -> Result<Engine> {
 /// The pack as a LAMMPS data file (atom style sphere: id type diameter density x y z), with a box tall
 /// enough for any flight.
 pub fn lammps_data(engine: &Engine) -> String {
-    let p = engine.params();
-    let top = engine.kinematics().iter().map(|k| k.x.z).fold(0.0, f64::max);
+    lammps_data_of(engine.params(), engine.kinematics())
+}
+
+/// [`lammps_data`] of grains `kin` in the cell of `p`.
+pub fn lammps_data_of(p: &Params, kin: &[Kinematics]) -> String {
+    let top = kin.iter().map(|k| k.x.z).fold(0.0, f64::max);
     let mut s = String::new();
-    let _ = writeln!(s, "tapas prepared pack, {} grains\n", engine.len());
-    let _ = writeln!(s, "{} atoms\n1 atom types\n", engine.len());
+    let _ = writeln!(s, "tapas prepared pack, {} grains\n", kin.len());
+    let _ = writeln!(s, "{} atoms\n1 atom types\n", kin.len());
     let _ = writeln!(s, "0.0 {} xlo xhi", p.width);
     let _ = writeln!(s, "0.0 {} ylo yhi", p.thickness);
     let _ = writeln!(s, "-20.0 {} zlo zhi\n", 3.0 * top + 50.0);
     let _ = writeln!(s, "Atoms # sphere\n");
     let density = 6.0 / std::f64::consts::PI; // m = 1 for d = 1
-    for (i, k) in engine.kinematics().iter().enumerate() {
+    for (i, k) in kin.iter().enumerate() {
         let _ = writeln!(
             s,
             "{} 1 1.0 {density:.17e} {:.17e} {:.17e} {:.17e}",

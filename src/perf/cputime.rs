@@ -24,6 +24,11 @@ pub fn thread_seconds() -> Option<f64> {
     stat_times("/proc/thread-self/stat").map(|t| t[0] + t[1])
 }
 
+/// User + system CPU seconds of this process, all its threads.
+pub fn process_seconds() -> Option<f64> {
+    stat_times("/proc/self/stat").map(|t| t[0] + t[1])
+}
+
 /// User + system CPU seconds of this process's children that have been waited for.
 pub fn children_seconds() -> Option<f64> {
     stat_times("/proc/self/stat").map(|t| t[2] + t[3])
