@@ -22,7 +22,7 @@ OUT ?= $(ROOT)/pipelines/runs
 # Jobs (realizations, then per-run stages) at a time: all cores unless `make -j N` or JOBS=N says otherwise.
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: demo findings findings-development findings-docs paper sample campaign analysis build bench bench-lammps clean
+.PHONY: demo findings findings-development findings-docs paper sample campaign analysis build bench bench-lammps bench-sizes clean
 .DELETE_ON_ERROR:
 
 # ---- what to run --------------------------------------------------------------------------------------
@@ -167,6 +167,15 @@ $(OUT)/bench-lammps.md: $(TAPAS)
 	$(TAPAS) bench-lammps --lmp $(LMP) --dir $(OUT)/bench-lammps --out $@
 
 bench-lammps: $(OUT)/bench-lammps.md
+	@cat $<
+
+# Speed against size: N = 546 to 38 376, tapas on 1 and 2 threads and LAMMPS, 3 repetitions (docs/performance.md;
+# the packs are made once, about 10 minutes, then each repetition takes about 5).
+$(OUT)/bench-sizes.md: $(TAPAS)
+	mkdir -p $(OUT)
+	$(TAPAS) bench-sizes --lmp $(LMP) --dir $(OUT)/bench-sizes --out $@
+
+bench-sizes: $(OUT)/bench-sizes.md
 	@cat $<
 
 clean:

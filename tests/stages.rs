@@ -41,11 +41,12 @@ fn base_run() -> &'static Path {
 }
 
 /// What the observables stage measures on [`base_run`] in the layer D = 3, T = 3 (tap 0, then the three
-/// taps): N_a, φ_conf and the coordination number.
-const MEASURED_N_A: [u32; 4] = [22, 20, 20, 17];
-const MEASURED_PHI_CONF: [f64; 4] = [0.81896, 0.80304, 0.80551, 0.78889];
-/// Contacts per layer grain: 92/22, 82/20, 86/20, 76/17.
-const MEASURED_COORDINATION: [f64; 4] = [92.0 / 22.0, 82.0 / 20.0, 86.0 / 20.0, 76.0 / 17.0];
+/// taps): N_a, φ_conf and the coordination number (with the grains renumbered in space order before each
+/// tap, which changes the order of sums and so the trajectories, not the physics).
+const MEASURED_N_A: [u32; 4] = [22, 19, 21, 20];
+const MEASURED_PHI_CONF: [f64; 4] = [0.81896, 0.78927, 0.82390, 0.79776];
+/// Contacts per layer grain: 92/22, 74/19, 91/21, 82/20.
+const MEASURED_COORDINATION: [f64; 4] = [92.0 / 22.0, 74.0 / 19.0, 91.0 / 21.0, 82.0 / 20.0];
 
 fn copy_run(name: &str) -> PathBuf {
     let src = base_run();

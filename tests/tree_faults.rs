@@ -34,7 +34,7 @@ fn outputs(tree: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
         for e in entries {
             let p = e.unwrap().path();
             let name = p.file_name().unwrap().to_string_lossy().into_owned();
-            if p.is_file() && !name.contains(".tmp") && !name.ends_with(".lock") {
+            if p.is_file() && !name.contains(".tmp") && !tapas::io::lock::is_lock_file(&p) {
                 out.insert(p.clone(), std::fs::read(&p).unwrap());
             }
         }

@@ -108,6 +108,9 @@ pub struct BenchSizesArgs {
     /// Wall seconds one timing should last about.
     #[arg(long, default_value_t = 2.0)]
     pub seconds: f64,
+    /// Leave out tapas on the packs in scrambled order (as taps started before grains were renumbered).
+    #[arg(long)]
+    pub no_scrambled: bool,
     /// Working directory: the packs (made once, reused), LAMMPS's files, the figure.
     #[arg(long, default_value = "target/bench-sizes")]
     pub dir: PathBuf,
@@ -327,6 +330,7 @@ pub(super) fn run_bench_sizes(a: &BenchSizesArgs) -> anyhow::Result<()> {
         phases,
         lmp: (!a.no_lammps).then(|| a.lmp.clone()),
         seconds: a.seconds,
+        scrambled: !a.no_scrambled,
     };
     let measured = measure(&cases, &o, &a.dir, &mut |l| eprintln!("bench-sizes: {l}"))?;
     let figure = crate::plot::bench::scaling_figure(&figure_series(&measured), &a.dir, "bench-sizes")?;

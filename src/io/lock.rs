@@ -17,6 +17,14 @@ use crate::error::{Error, Result};
 /// Name of the lock file inside a locked directory.
 pub const LOCK_FILE: &str = ".lock";
 
+/// Whether `path` is a lock file of this protocol (`.lock` in a directory, `.<name>.lock` beside a path):
+/// part of the locking, not an output.
+pub fn is_lock_file(path: &Path) -> bool {
+    path.file_name()
+        .and_then(|n| n.to_str())
+        .is_some_and(|n| n.starts_with('.') && n.ends_with(".lock"))
+}
+
 /// A held lock; released when dropped (or when the process ends).
 #[derive(Debug)]
 pub struct DirLock {
@@ -221,6 +229,8 @@ mod tests {
             .unwrap();
         drop(plot);
         TreeLocks::default().write(&table).unwrap();
+        assert!(is_lock_file(&d.0.join(".ensemble_A.parquet.lock")) && is_lock_file(&run.join(LOCK_FILE)));
+        assert!(!is_lock_file(&table) && !is_lock_file(&d.0.join("ensemble.lock")));
     }
 
     #[test]

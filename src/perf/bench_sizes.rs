@@ -4,9 +4,11 @@
 //! one run, repeated, and given as ranges over the repetitions.
 //!
 //! The large packs are built from poured ones placed side by side (the side walls between them removed)
-//! and settled again, since pouring 38 376 grains costs an hour here. Their grains are then numbered in a
-//! seeded random order, as a pour numbers them (random sequential addition places grain k anywhere in the
-//! column), so no pack is favoured by an order its construction left behind.
+//! and settled again, which keeps the preparation within minutes (packs are made once and kept). Their
+//! grains are numbered in a seeded random order: tapping scrambles any order within tens of taps (in the
+//! stored runs the median label distance of contact partners reaches that of a random numbering by tap 20,
+//! docs/performance.md), so that is the order an aged pack has. tapas is timed on it renumbered in space
+//! order, as every tap now starts (`Engine::renumber_in_space`), and, 1 thread, on the scrambled order.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -41,9 +43,9 @@ impl SizeCase {
     pub fn n(&self) -> usize {
         self.base_n * self.tiles
     }
-    /// Cell width [d].
+    /// Cell width [d] (to 1e-9 d, so that 6 × 53.3 reads 319.8).
     pub fn width(&self) -> f64 {
-        self.base_width * self.tiles as f64
+        (self.base_width * self.tiles as f64 * 1e9).round() / 1e9
     }
 }
 
@@ -118,8 +120,14 @@ pub fn pack(case: SizeCase, dir: &Path, cap: u64, log: &mut impl FnMut(&str)) ->
             case.width()
         ));
     }
-    settle(&mut e, &criterion, cap, |_| {})?;
+    let out = settle(&mut e, &criterion, cap, |_| {})?;
     e.stop_drive();
+    log(&format!(
+        "N = {}: settled in {} steps ({})",
+        case.n(),
+        out.steps,
+        if out.reached { "static" } else { "capped" }
+    ));
     let c = Checkpoint {
         position: Position {
             taps_done: 0,
@@ -173,9 +181,11 @@ pub fn repeats(n: usize, steps: u64, rate: f64, seconds: f64) -> u64 {
     ((seconds * rate / (n as f64 * steps as f64)).ceil() as u64).max(1)
 }
 
-/// Times `repeats` × `steps` steps of tapas from `snap` in `phase` on `threads` threads; every repeat
+/// Times `repeats` × `steps` steps of tapas (labelled `code`) from `snap` in `phase` on `threads` threads; every repeat
 /// starts from the snapshot (made untimed), so each times the same segment.
+#[allow(clippy::too_many_arguments)]
 pub fn time_tapas(
+    code: &str,
     params: &Params,
     snap: &Snapshot,
     phase: Phase,
@@ -200,7 +210,7 @@ pub fn time_tapas(
         };
     }
     Ok(Timing {
-        code: "tapas".into(),
+        code: code.into(),
         n: snap.kin.len(),
         phase,
         threads,
@@ -256,7 +266,13 @@ pub struct Options {
     pub lmp: Option<PathBuf>,
     /// Each timing lasts about this long (short segments are repeated) [s].
     pub seconds: f64,
+    /// Also time tapas (1 thread) on the packs in their scrambled order, as every tap started before the
+    /// engine renumbered grains in space order.
+    pub scrambled: bool,
 }
+
+/// The code label of tapas timed on a scrambled pack.
+pub const SCRAMBLED: &str = "tapas, scrambled order";
 
 /// One pack and its timings over every repetition.
 #[derive(Debug, Clone)]
@@ -280,30 +296,37 @@ pub fn measure(
     let mut packs = Vec::new();
     let mut out = Vec::new();
     for &case in cases {
-        let (params, snap) = pack(case, &packs_dir(dir), 2_000_000, log)?;
+        let (params, scrambled) = pack(case, &packs_dir(dir), 2_000_000, log)?;
+        // What every tap starts from: the grains renumbered in space order.
+        let mut e = Engine::from_snapshot(params.clone(), &scrambled, 1)?;
+        e.renumber_in_space()?;
         out.push(Measured {
             case,
-            height: pack_height(&snap),
+            height: pack_height(&scrambled),
             timings: Vec::new(),
         });
-        packs.push((params, snap));
+        packs.push((params, e.snapshot(), scrambled));
     }
     for rep in 0..o.reps {
-        for (m, (params, snap)) in out.iter_mut().zip(&packs) {
+        for (m, (params, ordered, scrambled)) in out.iter_mut().zip(&packs) {
             let n = m.case.n();
+            let mut record = |t: Timing| {
+                log(&format!("rep {rep}: {}", line(&t)));
+                m.timings.push(t);
+            };
             for &phase in &o.phases {
                 for &t in &o.threads {
                     let r = repeats(n, o.steps, 1.5e7 * t as f64, o.seconds);
-                    let timing = time_tapas(params, snap, phase, t, o.steps, r)?;
-                    log(&format!("rep {rep}: {}", line(&timing)));
-                    m.timings.push(timing);
+                    record(time_tapas("tapas", params, ordered, phase, t, o.steps, r)?);
+                }
+                if o.scrambled {
+                    let r = repeats(n, o.steps, 1.0e7, o.seconds);
+                    record(time_tapas(SCRAMBLED, params, scrambled, phase, 1, o.steps, r)?);
                 }
                 if let Some(lmp) = &o.lmp {
                     let r = repeats(n, o.steps, 7e6, o.seconds);
                     let work = dir.join(format!("lammps-N{n}"));
-                    let timing = time_lammps(lmp, params, snap, phase, o.steps, r, &work)?;
-                    log(&format!("rep {rep}: {}", line(&timing)));
-                    m.timings.push(timing);
+                    record(time_lammps(lmp, params, ordered, phase, o.steps, r, &work)?);
                 }
             }
         }
@@ -363,9 +386,9 @@ fn ratios<'a>(
 pub fn table(measured: &[Measured]) -> String {
     use std::fmt::Write as _;
     let mut s = String::from(
-        "| N | L [d] | h [d] | phase | tapas, 1 thread [10⁶ p-steps/CPU s] | tapas, 2 threads [10⁶ p-steps/wall s] | \
-         2-thread speedup (wall) | LAMMPS [10⁶ p-steps/s] | tapas ÷ LAMMPS | tapas ÷ tapas at the smallest N |\n\
-         |---|---|---|---|---|---|---|---|---|---|\n",
+        "| N | L [d] | h [d] | phase | tapas, 1 thread [10⁶ p-steps/CPU s] | scrambled order, 1 thread | tapas, 2 threads \
+         [10⁶ p-steps/wall s] | 2-thread speedup (wall) | LAMMPS [10⁶ p-steps/s] | tapas ÷ LAMMPS | tapas ÷ tapas at the \
+         smallest N |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let first = measured.first();
     for m in measured {
@@ -376,6 +399,7 @@ pub fn table(measured: &[Measured]) -> String {
             let mega = |v: (f64, f64)| (v.0 / 1e6, v.1 / 1e6);
             let one = range(pick(m, "tapas", phase, 1).map(Timing::per_cpu_s));
             let two = range(pick(m, "tapas", phase, 2).map(Timing::per_wall_s));
+            let mixed = range(pick(m, SCRAMBLED, phase, 1).map(Timing::per_cpu_s));
             let speedup = ratios(pick(m, "tapas", phase, 2), pick(m, "tapas", phase, 1), |a, b| {
                 a.per_wall_s() / b.per_wall_s()
             });
@@ -390,12 +414,13 @@ pub fn table(measured: &[Measured]) -> String {
             });
             let _ = writeln!(
                 s,
-                "| {} | {:.1} | {:.0} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {:.1} | {:.0} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 m.case.n(),
                 m.case.width(),
                 m.height,
                 phase.label(),
                 span(mega(one), 2),
+                span(mega(mixed), 2),
                 span(mega(two), 2),
                 span(speedup, 2),
                 span(mega(lmp), 2),
@@ -410,8 +435,9 @@ pub fn table(measured: &[Measured]) -> String {
 /// The figure's series: tapas on each thread count and LAMMPS, per phase.
 pub fn figure_series(measured: &[Measured]) -> Vec<crate::plot::bench::RateSeries> {
     let mut out = Vec::new();
-    let lines: [(&str, usize, &str); 3] = [
+    let lines: [(&str, usize, &str); 4] = [
         ("tapas", 1, "tapas, 1 thread (per CPU s)"),
+        (SCRAMBLED, 1, "tapas, scrambled order, 1 thread"),
         ("tapas", 2, "tapas, 2 threads (per wall s)"),
         ("LAMMPS", 1, "LAMMPS 1 process"),
     ];
@@ -486,7 +512,7 @@ mod tests {
         // ratios 2.00 and 1.60; against itself 1.00.
         assert_eq!(
             row,
-            "| 546 | 27.3 | 20 | rest | 8.00–10.00 | 12.50–20.00 | 1.56–2.00 | 5.00–5.00 | 1.60–2.00 | 1.00–1.00 |"
+            "| 546 | 27.3 | 20 | rest | 8.00–10.00 | – | 12.50–20.00 | 1.56–2.00 | 5.00–5.00 | 1.60–2.00 | 1.00–1.00 |"
         );
         assert_eq!(t.lines().count(), 3, "{t}");
     }

@@ -317,8 +317,8 @@ fn run_tap(engine: &mut Engine, cfg: &RunConfig, gamma: f64, pos: Position) -> R
     ))
 }
 
-/// One tap (paper Sec. II): a cycle of amplitude `amplitude`, then a settle to `criterion` (at most `cap`
-/// steps), the cell left at rest. Returns the cycle's steps, how the settle ended and the largest
+/// One tap (paper Sec. II): the grains renumbered in space order, a cycle of amplitude `amplitude`, then a
+/// settle to `criterion` (at most `cap` steps), the cell left at rest. Returns the cycle's steps, how the settle ended and the largest
 /// centre-of-mass height seen (the flight, Eq. 1).
 pub fn tap(
     engine: &mut Engine,
@@ -327,6 +327,8 @@ pub fn tap(
     criterion: &StaticCriterion,
     cap: u64,
 ) -> Result<(u64, SettleOutcome, f64)> {
+    // The grains in memory in space order again: the last tap scrambled it (Engine::renumber_in_space).
+    engine.renumber_in_space()?;
     let start = engine.step_index();
     let mut zcm_max = run_cycle(engine, amplitude, omega)?;
     let cycle_steps = engine.step_index() - start;
@@ -402,12 +404,12 @@ fn tap_row(
 /// store them.
 pub fn static_rows(engine: &Engine) -> (Vec<[f64; 3]>, Vec<ContactRow>) {
     let xyz = engine
-        .kinematics()
+        .positions_by_label()
         .iter()
-        .map(|k| [k.x.x, k.x.y, k.x.z])
+        .map(|x| [x.x, x.y, x.z])
         .collect();
     let contacts = engine
-        .contacts()
+        .contacts_by_label()
         .iter()
         .map(|c| ContactRow {
             i: c.i,
@@ -467,7 +469,7 @@ fn store(
         &dir.join(CHECKPOINT_FILE),
         &Checkpoint {
             position: next,
-            snapshot: engine.snapshot(),
+            snapshot: engine.snapshot_by_label(),
         },
     )?;
     s.write_seconds += t0.elapsed().as_secs_f64();

@@ -6,6 +6,7 @@ pub mod contact;
 pub mod engine;
 pub mod flight;
 pub mod neighbor;
+pub mod order;
 pub mod pack;
 pub mod params;
 pub mod reference;

@@ -335,7 +335,7 @@ fn snapshot(root: &Path, except: &Path) -> BTreeMap<PathBuf, (Vec<u8>, SystemTim
             let p = e.unwrap().path();
             if p.is_dir() {
                 stack.push(p);
-            } else if p != except && p.file_name() != Some(tapas::io::lock::LOCK_FILE.as_ref()) {
+            } else if p != except && !tapas::io::lock::is_lock_file(&p) {
                 let mtime = p.metadata().unwrap().modified().unwrap();
                 out.insert(
                     p.strip_prefix(root).unwrap().to_path_buf(),

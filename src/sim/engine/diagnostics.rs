@@ -77,6 +77,42 @@ impl Engine {
         out
     }
 
+    /// [`Engine::contacts`] with grains by label (`Engine::renumber_in_space`): grain–grain with i < j in
+    /// label order, then grain–wall per grain, as `contacts` gives them for an engine never renumbered. A
+    /// pair whose labels swap order is seen from its other grain (the forces change sign; the contact
+    /// point, midway through the overlap, and the overlap do not).
+    pub fn contacts_by_label(&self) -> Vec<ContactRecord> {
+        let l = &self.labels;
+        let (mut pairs, mut walls) = (Vec::new(), Vec::new());
+        for c in self.contacts() {
+            let i = l[c.i as usize];
+            match c.other {
+                Body::Grain(j) if i < l[j as usize] => pairs.push(ContactRecord {
+                    i,
+                    other: Body::Grain(l[j as usize]),
+                    ..c
+                }),
+                Body::Grain(j) => pairs.push(ContactRecord {
+                    i: l[j as usize],
+                    other: Body::Grain(i),
+                    normal: -c.normal,
+                    tangential: -c.tangential,
+                    ..c
+                }),
+                Body::Wall(_) => walls.push(ContactRecord { i, ..c }),
+            }
+        }
+        let partner = |c: &ContactRecord| match c.other {
+            Body::Grain(j) => j,
+            Body::Wall(_) => 0,
+        };
+        pairs.sort_by_key(|c| (c.i, partner(c)));
+        // Stable: a grain's wall contacts keep the cell's order of walls.
+        walls.sort_by_key(|c| c.i);
+        pairs.extend(walls);
+        pairs
+    }
+
     pub(super) fn non_finite_error(&self) -> Error {
         let bad: Vec<usize> = self
             .kin

@@ -90,6 +90,9 @@ pub struct Engine {
     /// Simulated time at step 0 as the current step would count it: `time()` is `step · dt` plus this,
     /// so it stays right across a change of step (`set_dt`). A diagnostic, not part of a snapshot.
     time_offset: f64,
+    /// The label of the grain held at each index: the index it had when the engine was made, until
+    /// [`Engine::renumber_in_space`] reorders the grains in memory.
+    labels: Vec<u32>,
 }
 
 /// Largest overlap initial positions may have [d]: a pack restored from a static state overlaps by ~1e-4.
@@ -212,7 +215,62 @@ impl Engine {
             n_free: 0,
             free_steps: 0,
             time_offset: 0.0,
+            labels: (0..n as u32).collect(),
         })
+    }
+
+    /// Reorders the grains in memory in space order (`sim::order::spatial_order`, cells of the listing
+    /// distance, ties by label), so that the neighbours a step reads are near each other in memory however
+    /// wide the cell: tapping scrambles any order within tens of taps (docs/performance.md). The physical
+    /// state is unchanged; every per-grain accessor is by index, [`Engine::labels`] gives the label of each
+    /// index and the `*_by_label` accessors the state in label order. The engine continues as one restored
+    /// from its snapshot would (`from_snapshot`: every setting off, every grain awake), so a run that
+    /// renumbers before every tap continues bit for bit after a resume. The order of floating-point sums
+    /// changes with the order in memory, so trajectories are not those of the old order (the same physics,
+    /// not the same bits).
+    pub fn renumber_in_space(&mut self) -> Result<()> {
+        let x: Vec<Vector3<f64>> = self.kin.iter().map(|k| k.x).collect();
+        let new = super::order::spatial_order(&x, self.nlist.cutoff, self.params.width, &self.labels);
+        let snap = super::order::relabelled(&self.snapshot(), &new);
+        let labels = super::order::permuted(&self.labels, &new);
+        let (kin, loads, walls) = (snap.kin, snap.loads, snap.walls);
+        let mut nlist = NeighborList::new(self.nlist.cutoff);
+        nlist.restore(snap.pairs, snap.reference, snap.builds);
+        let mut e = Engine::assemble(
+            self.params.clone(),
+            kin,
+            loads,
+            walls,
+            nlist,
+            snap.step,
+            snap.drive,
+            1,
+        )?;
+        e.pool = self.pool.take();
+        e.jumped = self.jumped;
+        e.slept = self.slept;
+        e.free_steps = self.free_steps;
+        e.time_offset = self.time_offset;
+        e.labels = labels;
+        *self = e;
+        Ok(())
+    }
+
+    /// The label of the grain held at each index (see [`Engine::renumber_in_space`]).
+    pub fn labels(&self) -> &[u32] {
+        &self.labels
+    }
+
+    /// The complete dynamic state with the grains in label order: what a checkpoint stores, so that a run
+    /// restored from it holds them as it held them when it was made.
+    pub fn snapshot_by_label(&self) -> Snapshot {
+        super::order::relabelled(&self.snapshot(), &self.labels)
+    }
+
+    /// Grain positions in label order.
+    pub fn positions_by_label(&self) -> Vec<Vector3<f64>> {
+        let x: Vec<Vector3<f64>> = self.kin.iter().map(|k| k.x).collect();
+        super::order::permuted(&x, &self.labels)
     }
 
     fn check_pair_overlaps(&mut self) -> Result<()> {
