@@ -163,7 +163,7 @@ fn a_gzip_dump_imports_with_checksum_and_contacts() {
     let meta = read_metadata(&out.join(schema::TAPS_FILE)).unwrap();
     let prov = &meta
         .iter()
-        .find(|(k, _)| k == tapas::interop::import::PROVENANCE_KEY)
+        .find(|(k, _)| k == tapas::io::schema::metadata::PROVENANCE)
         .unwrap()
         .1;
     let prov: serde_json::Value = serde_json::from_str(prov).unwrap();

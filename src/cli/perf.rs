@@ -201,7 +201,7 @@ pub(super) fn run_bench(a: &BenchArgs) -> anyhow::Result<()> {
 fn print_and_save(text: &str, out: Option<&std::path::Path>) -> anyhow::Result<()> {
     print!("{text}");
     if let Some(out) = out {
-        crate::run::atomic_write(out, text.as_bytes())?;
+        crate::io::run_dir::atomic_write(out, text.as_bytes())?;
     }
     Ok(())
 }

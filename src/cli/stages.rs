@@ -7,8 +7,9 @@ use std::time::Instant;
 use clap::Args;
 
 use crate::analysis::layer::LayerParams;
-use crate::analysis::stages::{find_runs, layer_run, observables_run, stress_run, surface_run, voronoi_run};
+use crate::analysis::stages::{layer_run, observables_run, stress_run, surface_run, voronoi_run};
 use crate::analysis::surface::SurfaceParams;
+use crate::io::run_dir::find_runs;
 
 /// A run directory or a campaign tree (every complete run below it is processed).
 #[derive(Debug, Args)]

@@ -6,12 +6,12 @@ use std::time::Instant;
 
 use clap::Args;
 
-use crate::analysis::stages::find_runs;
 use crate::ensemble::collapse::{CollapseRow, collapse};
 use crate::ensemble::statistics::{EnsembleParams, ensemble};
 use crate::ensemble::summary;
 use crate::io::lock::TreeLocks;
 use crate::io::parquet::write_table;
+use crate::io::run_dir::find_runs;
 use crate::io::schema;
 use crate::plot::figures;
 use crate::plot::load::{config_picture, read_ensemble};
@@ -73,10 +73,10 @@ pub(super) fn stage_ensemble(a: &EnsembleArgs) -> anyhow::Result<()> {
     let inputs = format!("{},{}", schema::observables_file(&a.layer), schema::TAPS_FILE);
     let meta = |table: &str| {
         vec![
-            ("tapas.table".to_string(), table.to_string()),
-            ("tapas.stage_params".to_string(), params.clone()),
-            ("tapas.stage_inputs".to_string(), inputs.clone()),
-            ("tapas.warnings".to_string(), out.warnings.join("\n")),
+            (schema::metadata::TABLE.to_string(), table.to_string()),
+            (schema::metadata::STAGE_PARAMS.to_string(), params.clone()),
+            (schema::metadata::STAGE_INPUTS.to_string(), inputs.clone()),
+            (schema::metadata::WARNINGS.to_string(), out.warnings.join("\n")),
         ]
     };
     let write = |file: String, s: arrow::datatypes::SchemaRef, cols, table: &str| -> anyhow::Result<()> {

@@ -11,11 +11,12 @@ use std::path::{Path, PathBuf};
 use polars::prelude::*;
 use rayon::prelude::*;
 
-use crate::analysis::stages::{Columns, find_runs};
 use crate::ensemble::rows::{EnsembleRow, ensemble_rows};
 use crate::ensemble::windows;
 use crate::error::{Error, Result};
+use crate::io::run_dir::find_runs;
 use crate::io::run_dir::{hive_keys, read_run_info};
+use crate::io::schema::Columns;
 use crate::io::schema::{self, ColumnData, campaign_col, hive, run_col, stage_col};
 use crate::io::table::Table;
 

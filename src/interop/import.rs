@@ -16,7 +16,6 @@ use super::run_writer::write_run;
 use super::tap_sources::{Entry, LogTap};
 
 /// Metadata key of the import's provenance (JSON: sources and checksums, importer, what is unknown).
-pub const PROVENANCE_KEY: &str = "tapas.provenance";
 /// Moment of inertia of a unit sphere of unit mass, (2/5) m r², for the rotational energy.
 const SPHERE_INERTIA: f64 = 0.1;
 

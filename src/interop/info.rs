@@ -136,7 +136,7 @@ fn summarize(root: &Path, dir: &Path) -> Result<RunSummary> {
             .ok()
             .and_then(|m| {
                 m.into_iter()
-                    .find(|(k, _)| k == "tapas.stage_params")
+                    .find(|(k, _)| k == crate::io::schema::metadata::STAGE_PARAMS)
                     .map(|(_, v)| v)
             })
             .unwrap_or_default();

@@ -9,7 +9,8 @@ use crate::io::parquet::write_table;
 use crate::io::run_dir::{RUN_TOML, atomic_write};
 use crate::io::schema::{self, ContactRow, TapRow, configs_batch, contacts_batch, hive, taps_batch};
 
-use super::import::{Config, ImportOptions, Imported, PROVENANCE_KEY};
+use super::import::{Config, ImportOptions, Imported};
+use crate::io::schema::metadata;
 
 /// `TREE/L=…/h=…/realization=R` for `n_grains` grains in a cell of width `width`, as campaigns name runs.
 pub fn hive_dir(tree: &Path, width: f64, n_grains: usize, realization: u32) -> PathBuf {
@@ -102,9 +103,9 @@ pub(super) fn write_run(
     });
     let meta = |table: &str| {
         vec![
-            ("tapas.table".to_string(), table.to_string()),
-            ("tapas.run".to_string(), run_json.to_string()),
-            (PROVENANCE_KEY.to_string(), provenance.to_string()),
+            (metadata::TABLE.to_string(), table.to_string()),
+            (metadata::RUN.to_string(), run_json.to_string()),
+            (metadata::PROVENANCE.to_string(), provenance.to_string()),
         ]
     };
     // One importer per target: a second one stops before touching the first's staging directory.

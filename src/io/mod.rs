@@ -1,10 +1,13 @@
-//! Output tables of a run: the column names and Arrow schemas ([`schema`]) and atomic Parquet
-//! writing, merging and reading ([`parquet`]).
+//! The files of the data contract: the column names and Arrow schemas ([`schema`]), atomic Parquet
+//! writing, merging and reading ([`parquet`]), the run directory and campaign tree ([`run_dir`]), the
+//! tables a stage reads and writes in a run directory ([`stage_files`]) and the locks of their writers
+//! ([`lock`]).
 
 pub mod lock;
 pub mod parquet;
 pub mod run_dir;
 pub mod schema;
+pub mod stage_files;
 pub mod table;
 
 pub use self::parquet::{TableWriter, merge_parts, read_batches, read_metadata, write_table};

@@ -17,13 +17,9 @@ use arrow::error::ArrowError;
 use arrow::record_batch::RecordBatch;
 
 use super::format_error;
-use super::schema::{SCHEMA_VERSION, check_schema};
+use super::schema::{SCHEMA_VERSION, check_schema, metadata};
 use crate::{Error, Result};
 
-/// Metadata key holding the crate version that wrote the file.
-pub const VERSION_KEY: &str = "tapas.version";
-/// Metadata key holding [`SCHEMA_VERSION`].
-pub const SCHEMA_VERSION_KEY: &str = "tapas.schema_version";
 /// Metadata key of the Arrow schema that the Parquet writer embeds; hidden by [`read_metadata`].
 const ARROW_SCHEMA_KEY: &str = "ARROW:schema";
 /// ZSTD level of every file (the level is not stored in the file).
@@ -58,10 +54,10 @@ fn writer_properties(
     max_rows: usize,
 ) -> Result<WriterProperties> {
     let level = ZstdLevel::try_new(ZSTD_LEVEL).map_err(|e| parquet_error(path, e))?;
-    let reserved = [VERSION_KEY, SCHEMA_VERSION_KEY, ARROW_SCHEMA_KEY];
+    let reserved = [metadata::VERSION, metadata::SCHEMA_VERSION, ARROW_SCHEMA_KEY];
     let mut kv = vec![
-        KeyValue::new(VERSION_KEY.into(), env!("CARGO_PKG_VERSION").to_string()),
-        KeyValue::new(SCHEMA_VERSION_KEY.into(), SCHEMA_VERSION.to_string()),
+        KeyValue::new(metadata::VERSION.into(), env!("CARGO_PKG_VERSION").to_string()),
+        KeyValue::new(metadata::SCHEMA_VERSION.into(), SCHEMA_VERSION.to_string()),
     ];
     kv.extend(
         metadata
@@ -444,12 +440,12 @@ mod tests {
         let dir = TestDir::new("meta");
         let path = dir.0.join(TAPS_FILE);
         let mut m = meta();
-        m.push((SCHEMA_VERSION_KEY.into(), "999".into()));
+        m.push((metadata::SCHEMA_VERSION.into(), "999".into()));
         write_table(&path, taps_schema(), &m, &[]).unwrap();
         let kv = read_metadata(&path).unwrap();
         let get = |k: &str| kv.iter().find(|(key, _)| key == k).map(|(_, v)| v.as_str());
-        assert_eq!(get(VERSION_KEY), Some(env!("CARGO_PKG_VERSION")));
-        assert_eq!(get(SCHEMA_VERSION_KEY), Some(SCHEMA_VERSION));
+        assert_eq!(get(metadata::VERSION), Some(env!("CARGO_PKG_VERSION")));
+        assert_eq!(get(metadata::SCHEMA_VERSION), Some(SCHEMA_VERSION));
         assert_eq!(get("run.seed"), Some("42"));
         assert_eq!(kv.len(), 3, "{kv:?}");
         assert!(read_batches(&path, &taps_schema()).unwrap().is_empty());

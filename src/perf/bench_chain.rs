@@ -15,10 +15,11 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::analysis::layer::LayerParams;
-use crate::analysis::stages::{find_runs, layer_run, observables_run, stress_run, surface_run, voronoi_run};
+use crate::analysis::stages::{layer_run, observables_run, stress_run, surface_run, voronoi_run};
 use crate::analysis::surface::SurfaceParams;
 use crate::error::{Error, Result};
 use crate::io::parquet::{TableWriter, write_table};
+use crate::io::run_dir::find_runs;
 use crate::io::schema::{self, TapRow, configs_batch, contacts_batch, taps_batch};
 use crate::perf::bench::{System, settled_engine};
 use crate::run::config::RunConfig;
@@ -94,7 +95,10 @@ pub fn prepare(dir: &Path, size: &ChainSize, log: &mut impl FnMut(&str)) -> Resu
                 ))
                 .join(format!("{}={r}", schema::hive::REALIZATION));
             std::fs::create_dir_all(&run).map_err(|e| Error::io(&run, e))?;
-            crate::run::atomic_write(&run.join("run.toml"), cfg.to_toml().as_bytes())?;
+            crate::io::run_dir::atomic_write(
+                &run.join(crate::io::run_dir::RUN_TOML),
+                cfg.to_toml().as_bytes(),
+            )?;
             let mut rng = ChaCha8Rng::seed_from_u64(r as u64);
             let mut cw = TableWriter::create(&run.join(schema::CONFIGS_FILE), schema::configs_schema(), &[])?;
             let mut kw =
@@ -135,7 +139,7 @@ pub fn prepare(dir: &Path, size: &ChainSize, log: &mut impl FnMut(&str)) -> Resu
             )
         })
         .collect::<Result<Vec<()>>>()?;
-    crate::run::atomic_write(&marker(dir, size), b"")?;
+    crate::io::run_dir::atomic_write(&marker(dir, size), b"")?;
     Ok(t0.elapsed().as_secs_f64())
 }
 

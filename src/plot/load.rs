@@ -4,12 +4,12 @@
 use std::path::Path;
 
 use crate::analysis::layer::LayerParams;
-use crate::analysis::stages::read_input;
 use crate::ensemble::rows::EnsembleRow;
 use crate::ensemble::rows::ensemble_rows;
 use crate::error::{Error, Result};
 use crate::io::parquet::read_metadata;
 use crate::io::schema::{self, ColumnData, run_col, stage_col};
+use crate::io::stage_files::read_input;
 use crate::io::table::Table;
 use crate::plot::data::ConfigPicture;
 
@@ -48,7 +48,7 @@ pub fn config_picture(dir: &Path, layer: &str, tap: Option<u32>) -> Result<Confi
     let taps = read_input(dir, schema::TAPS_FILE)?;
     let params = read_metadata(&dir.join(&layer_name))?
         .into_iter()
-        .find(|(k, _)| k == "tapas.stage_params")
+        .find(|(k, _)| k == crate::io::schema::metadata::STAGE_PARAMS)
         .and_then(|(_, v)| LayerParams::from_metadata(&v))
         .ok_or_else(|| {
             members.error("metadata `tapas.stage_params` missing or not `depth=… thickness=… wall_margin=…`")

@@ -8,8 +8,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::io::lock::{Access, lock_dir};
+use crate::io::run_dir::RUN_TOML;
 use crate::run::config::RunConfig;
-use crate::run::simulate::{Mode, Progress, RUN_TOML, Summary, is_complete, simulate_locked};
+use crate::run::simulate::{Mode, Progress, Summary, is_complete, simulate_locked};
 
 /// One system size: width L and nominal height h; N = ceil(h L), so that int(N/L) = h (paper Sec. III B).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

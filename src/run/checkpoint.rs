@@ -236,7 +236,7 @@ pub fn decode(buf: &[u8]) -> std::result::Result<Checkpoint, String> {
 
 /// Writes `c` to `path` atomically (temporary file, fsync, rename).
 pub fn save(path: &Path, c: &Checkpoint) -> Result<()> {
-    crate::run::atomic_write(path, &encode(c))
+    crate::io::run_dir::atomic_write(path, &encode(c))
 }
 
 /// Reads a checkpoint, naming the file in any error.

@@ -5,5 +5,3 @@ pub mod campaign;
 pub mod checkpoint;
 pub mod config;
 pub mod simulate;
-
-pub use crate::io::run_dir::{atomic_write, tmp_path};

@@ -13,18 +13,17 @@ use std::time::Instant;
 use crate::error::{Error, Result};
 use crate::io::lock::{Access, LOCK_FILE, lock_dir};
 use crate::io::parquet::{merge_parts, write_table};
+use crate::io::run_dir::{RUN_TOML, atomic_write, tmp_path};
 use crate::io::schema::{
     self, CONFIGS_FILE, CONTACTS_FILE, ContactRow, TAPS_FILE, TapRow, configs_batch, contacts_batch,
-    taps_batch, wall,
+    metadata, taps_batch, wall,
 };
 use crate::run::checkpoint::{self, Checkpoint, Position};
 use crate::run::config::RunConfig;
-use crate::run::{atomic_write, tmp_path};
 use crate::sim::pack::{SettleOutcome, StaticCriterion, random_column, settle};
 use crate::sim::{Body, Engine, Wall};
 
 /// Name of the resolved configuration in a run directory.
-pub const RUN_TOML: &str = "run.toml";
 /// Name of the checkpoint file.
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// Directory of per-tap parts while a run is in progress.
@@ -80,8 +79,8 @@ pub enum Mode {
 /// The Parquet key–value metadata every file of a run carries.
 fn metadata(cfg: &RunConfig, table: &str) -> Vec<(String, String)> {
     vec![
-        ("tapas.table".into(), table.into()),
-        ("tapas.run".into(), run_metadata(cfg)),
+        (metadata::TABLE.into(), table.into()),
+        (metadata::RUN.into(), run_metadata(cfg)),
     ]
 }
 

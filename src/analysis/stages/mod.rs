@@ -5,13 +5,12 @@
 //!
 //! - `tables`: surface, layer, voronoi and stress as table-to-table functions;
 //! - `observables`: the per-configuration observables of a layer;
-//! - `run_files`: reading a run directory's inputs, writing a stage's file, one driver per stage.
+//! - `run_files`: one driver per stage, reading and writing through `io::stage_files`.
 
 mod observables;
 mod run_files;
 mod tables;
 
-pub use crate::io::run_dir::find_runs;
 pub use observables::{ObservablesInput, observables_stage};
 pub use run_files::*;
 pub use tables::*;
@@ -20,11 +19,8 @@ use std::collections::HashMap;
 
 use crate::analysis::stress::Contact;
 use crate::error::Result;
-use crate::io::schema::{ColumnData, run_col};
+use crate::io::schema::{Columns, run_col};
 use crate::io::table::Table;
-
-/// Output columns of a stage, in schema order.
-pub type Columns = Vec<ColumnData>;
 
 /// One configuration of a configs table: grain ids and positions.
 struct Config<'a> {

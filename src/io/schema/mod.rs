@@ -6,9 +6,11 @@
 //! - `stage_tables`: the per-run analysis tables (surface, profile, layer, voronoi, stress, observables),
 //!   columns [`stage_col`];
 //! - `campaign_tables`: the campaign-level tables (realizations, ensemble, collapse), columns
-//!   [`campaign_col`]; the hive keys of a campaign tree are [`hive`].
+//!   [`campaign_col`]; the hive keys of a campaign tree are [`hive`];
+//! - `metadata`: the keys of every file's key–value metadata.
 
 mod campaign_tables;
+pub mod metadata;
 mod run_tables;
 mod stage_tables;
 
@@ -24,6 +26,9 @@ use arrow::datatypes::{DataType, Field, Float64Type, Schema, SchemaRef, UInt32Ty
 use arrow::record_batch::RecordBatch;
 
 use super::format_error;
+
+/// The columns of a table, in schema order.
+pub type Columns = Vec<ColumnData>;
 
 /// Version of the data contract (column names, types and meanings); stored in every file's metadata.
 pub const SCHEMA_VERSION: &str = "1";

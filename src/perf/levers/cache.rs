@@ -165,7 +165,7 @@ pub(super) fn cached_chain(
         path: path.clone(),
         what: e.to_string(),
     })?;
-    crate::run::atomic_write(&path, &text)?;
+    crate::io::run_dir::atomic_write(&path, &text)?;
     Ok((samples, false))
 }
 
