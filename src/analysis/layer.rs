@@ -12,6 +12,10 @@
 
 use crate::error::{Error, Result};
 
+/// The name of the default layer definition ([`LayerParams::default`]), the default of every command that
+/// takes a layer.
+pub const DEFAULT_NAME: &str = "D10_T3_M2";
+
 /// Where the layer sits (all in grain diameters).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LayerParams {
@@ -83,6 +87,24 @@ impl LayerParams {
             "D{}_T{}_M{}{base}{flat}",
             self.depth, self.thickness, self.wall_margin
         )
+    }
+
+    /// Parses [`LayerParams::default_name`]'s format back (`D10_T3_M2`, `D5_T1.5_M2_B2_flat`): the
+    /// definition whose default name is exactly `name`, else `None` (a custom name, `tapas layer --name`).
+    pub fn from_name(name: &str) -> Option<LayerParams> {
+        let flat = name.ends_with("_flat");
+        let mut parts = name.strip_suffix("_flat").unwrap_or(name).split('_');
+        let mut number = |tag: char| -> Option<f64> { parts.next()?.strip_prefix(tag)?.parse().ok() };
+        let (depth, thickness, wall_margin) = (number('D')?, number('T')?, number('M')?);
+        let base_margin = number('B').unwrap_or(0.0);
+        let p = LayerParams {
+            depth,
+            thickness,
+            wall_margin,
+            flat,
+            base_margin,
+        };
+        (p.default_name() == name).then_some(p)
     }
 
     /// Parses [`LayerParams::to_metadata`]'s format; `None` when a key is missing or not a number.
@@ -275,6 +297,50 @@ mod tests {
         // A tilted profile from 9 to 11 (mean 10): a grain at z = 4 is 6 below it wherever it sits.
         let d = flat_depths(&[9.0, 9.5, 10.0, 10.5, 11.0], &[4.0, 10.0, 12.0]);
         assert_eq!(d, vec![6.0, 0.0, -2.0]);
+    }
+
+    #[test]
+    fn names_round_trip_and_the_default_name_is_the_default() {
+        assert_eq!(LayerParams::default().default_name(), DEFAULT_NAME);
+        assert_eq!(LayerParams::from_name(DEFAULT_NAME), Some(LayerParams::default()));
+        for p in [
+            LayerParams {
+                depth: 5.0,
+                thickness: 1.5,
+                wall_margin: 2.0,
+                flat: true,
+                base_margin: 2.0,
+            },
+            LayerParams {
+                depth: 17.0,
+                thickness: 1.0,
+                wall_margin: 0.5,
+                flat: false,
+                base_margin: 0.0,
+            },
+            LayerParams {
+                flat: true,
+                ..LayerParams::default()
+            },
+        ] {
+            assert_eq!(
+                LayerParams::from_name(&p.default_name()),
+                Some(p),
+                "{}",
+                p.default_name()
+            );
+        }
+        // Names tapas does not give: custom, incomplete, or spelt otherwise than the default name.
+        for name in [
+            "custom",
+            "D10_T3",
+            "D10_T3_M2_X1",
+            "D10.0_T3_M2",
+            "D10_T3_M2_B0",
+            "D10_T3_M2_flat_B2",
+        ] {
+            assert_eq!(LayerParams::from_name(name), None, "{name}");
+        }
     }
 
     #[test]

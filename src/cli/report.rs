@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 
+use crate::analysis::layer::LayerParams;
 use crate::ensemble::findings::{self, Inputs, Q, System, depth, stationary};
 use crate::ensemble::report::{Context, tally, write_report};
 use crate::io::lock::TreeLocks;
@@ -17,7 +18,7 @@ pub struct ReportArgs {
     /// Campaign tree holding the realization tables (`tapas ensemble` for each layer first).
     pub path: PathBuf,
     /// Layer of the means (the paper: 10 d below the surface, 3 d thick).
-    #[arg(long, default_value = "D10_T3_M2")]
+    #[arg(long, default_value = crate::analysis::layer::DEFAULT_NAME)]
     pub layer: String,
     /// Layer of the fluctuations (the paper: 15 d thick).
     #[arg(long, default_value = "D10_T15_M2")]
@@ -34,15 +35,6 @@ pub struct ReportArgs {
     /// Where report.md and report.html go; default: the figures directory.
     #[arg(long)]
     pub out: Option<PathBuf>,
-}
-
-/// A layer name `D10_T3_M2` (or `D10_T3_M2_B2`, `…_flat`) as (D, T, the rest from `_M` on): layers of a
-/// thickness sweep share D and the rest.
-fn parse_layer(name: &str) -> Option<(f64, f64, String)> {
-    let rest = name.strip_prefix('D')?;
-    let (d, rest) = rest.split_once("_T")?;
-    let k = rest.find("_M")?;
-    Some((d.parse().ok()?, rest[..k].parse().ok()?, rest[k..].to_string()))
 }
 
 /// The layers at the root of `tree` that have a realization table.
@@ -206,14 +198,21 @@ pub fn run(a: &ReportArgs) -> anyhow::Result<()> {
     notes.extend(n2);
     let (means, dropped) = stationary::only_stationary(&means_all);
     let (fluct, _) = stationary::only_stationary(&fluct_all);
-    let (_, _, rest) = parse_layer(&a.layer)
+    let means_layer = LayerParams::from_name(&a.layer)
         .ok_or_else(|| anyhow::anyhow!("--layer {}: not a layer name like D10_T3_M2", a.layer))?;
-    let (fd, ft, _) = parse_layer(&a.fluct_layer).ok_or_else(|| {
+    let fluct_layer = LayerParams::from_name(&a.fluct_layer).ok_or_else(|| {
         anyhow::anyhow!(
             "--fluct-layer {}: not a layer name like D10_T15_M2",
             a.fluct_layer
         )
     })?;
+    // What the layers of a sweep share with the layer of the means: margins and flatness (the name from `_M` on).
+    let same_kind = |p: &LayerParams| {
+        (p.wall_margin, p.base_margin, p.flat)
+            == (means_layer.wall_margin, means_layer.base_margin, means_layer.flat)
+    };
+    let rest = &a.layer[a.layer.find("_M").unwrap_or(0)..];
+    let (fd, ft) = (fluct_layer.depth, fluct_layer.thickness);
     // F7's sweep: the layers centred where the fluctuation layer is (D + T/2), thickness apart from depth.
     let centre = fd + 0.5 * ft;
     let mut thickness = Vec::new();
@@ -221,12 +220,12 @@ pub fn run(a: &ReportArgs) -> anyhow::Result<()> {
     for name in layers_with_tables(tree)? {
         if name == format!("{}_flat", a.layer) {
             flat = stationary::only_stationary(&findings::read_systems(tree, &name)?.0).0;
-        } else if let Some((dd, t, r)) = parse_layer(&name)
-            && (dd + 0.5 * t - centre).abs() < 1e-9
-            && r == rest
+        } else if let Some(p) = LayerParams::from_name(&name)
+            && (p.depth + 0.5 * p.thickness - centre).abs() < 1e-9
+            && same_kind(&p)
         {
             thickness.push((
-                t,
+                p.thickness,
                 stationary::only_stationary(&findings::read_systems(tree, &name)?.0).0,
             ));
         }
@@ -341,19 +340,4 @@ pub fn run(a: &ReportArgs) -> anyhow::Result<()> {
         t0.elapsed().as_secs_f64()
     );
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::parse_layer;
-
-    #[test]
-    fn layer_names_parse() {
-        assert_eq!(parse_layer("D10_T3_M2"), Some((10.0, 3.0, "_M2".into())));
-        assert_eq!(
-            parse_layer("D5_T1.5_M2_B2_flat"),
-            Some((5.0, 1.5, "_M2_B2_flat".into()))
-        );
-        assert_eq!(parse_layer("D10_T3"), None);
-    }
 }

@@ -66,7 +66,7 @@ pub struct LayerRef {
     /// Run directory or campaign tree.
     pub path: PathBuf,
     /// Layer definition name (as written by `tapas layer`).
-    #[arg(long, default_value = "D10_T3_M2")]
+    #[arg(long, default_value = crate::analysis::layer::DEFAULT_NAME)]
     pub layer: String,
 }
 

@@ -22,7 +22,7 @@ pub struct EnsembleArgs {
     /// Campaign tree (L=…/h=…/realization=…/).
     pub path: PathBuf,
     /// Layer definition whose observables are averaged.
-    #[arg(long, default_value = "D10_T3_M2")]
+    #[arg(long, default_value = crate::analysis::layer::DEFAULT_NAME)]
     pub layer: String,
     /// Configurations averaged per realization and Γ: the last K_avg at that Γ (the paper: 100).
     #[arg(long, default_value_t = 100)]
@@ -38,7 +38,7 @@ pub struct PlotArgs {
     /// Campaign tree holding the ensemble tables.
     pub path: PathBuf,
     /// Layer of the means (φ, Tr Σ).
-    #[arg(long, default_value = "D10_T3_M2")]
+    #[arg(long, default_value = crate::analysis::layer::DEFAULT_NAME)]
     pub layer: String,
     /// Layer of the fluctuations (the paper: 15 d thick); default: --layer.
     #[arg(long)]

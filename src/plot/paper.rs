@@ -13,16 +13,12 @@ const EPS_EQ2_ZCM: &str = "ε = 1 + (Aω)²/(2g z_cm)";
 
 /// "layer D10_T15_M2: 10 d below the surface, 15 d thick" for a figure's title.
 pub(crate) fn layer_title(what: &str, layer: &str) -> String {
-    let parsed = layer.strip_prefix('D').and_then(|r| {
-        let flat = r.ends_with("_flat");
-        let (d, r) = r.split_once("_T")?;
-        let (t, _) = r.split_once("_M")?;
-        Some((d.to_string(), t.to_string(), flat))
-    });
-    match parsed {
-        Some((d, t, flat)) => format!(
-            "{what} — layer {layer}: {d} d below the {} surface, {t} d thick",
-            if flat { "mean (flat)" } else { "free" }
+    match crate::analysis::layer::LayerParams::from_name(layer) {
+        Some(p) => format!(
+            "{what} — layer {layer}: {} d below the {} surface, {} d thick",
+            p.depth,
+            if p.flat { "mean (flat)" } else { "free" },
+            p.thickness
         ),
         None => format!("{what} — layer {layer}"),
     }
