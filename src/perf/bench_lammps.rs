@@ -3,7 +3,7 @@
 //! criterion, serially; the table gives particle-steps per CPU second, steps per tap and CPU seconds per
 //! static configuration of each, and their ratios.
 //!
-//! The LAMMPS input ([`LAMMPS_INPUT`]) is this project's own transcription of DESIGN §1: `gran/hooke/history`
+//! The LAMMPS input ([`LAMMPS_MODEL`] then [`LAMMPS_TAPS`]) is this project's own transcription of DESIGN §1: `gran/hooke/history`
 //! with the paper's numbers for pairs and, through `fix wall/gran/region` on one moving open box, for the
 //! five walls; the box moves as A sin ω(t − t0) for one cycle; the settle stops when the mean translational
 //! KE per grain is below the threshold at two checks 100 steps apart, then waits (≤ the grace steps) for
@@ -20,10 +20,10 @@ use crate::run::simulate::tap as run_tap;
 use crate::sim::pack::{StaticCriterion, settled_pack};
 use crate::sim::{Engine, Kinematics, Params};
 
-/// The LAMMPS input; `-var` sets data, L, W, kn, kt, gn, gt, mu, dt, skin, omega, ncyc, thr, chk, grace,
-/// gamma (the list of Γ values: an index variable the outer loop steps through) and ntap.
-pub const LAMMPS_INPUT: &str = r#"# The tapas model (quasi-2D tapped column, Gago, Maza & Pugnaloni, PRE 91, 032207 (2015), Sec. II)
-# in LAMMPS, for the side-by-side benchmark of `tapas bench-lammps`. Reduced units m = g = d = 1.
+/// The model in LAMMPS, the first part of both benchmark inputs; `-var` sets data, kn, kt, gn, gt, mu, dt
+/// and skin ([`model_vars`]).
+pub const LAMMPS_MODEL: &str = r#"# The tapas model (quasi-2D tapped column, Gago, Maza & Pugnaloni, PRE 91, 032207 (2015), Sec. II)
+# in LAMMPS, for the benchmarks of tapas. Reduced units m = g = d = 1.
 units           lj
 atom_style      sphere
 dimension       3
@@ -38,7 +38,38 @@ pair_coeff      * *
 neighbor        ${skin} bin
 neigh_modify    delay 0 every 1 check yes
 timestep        ${dt}
+"#;
 
+/// The `-var` values of [`LAMMPS_MODEL`] for the pack file `data` and the model `p`.
+pub fn model_vars(p: &Params, data: &str) -> Vec<(&'static str, String)> {
+    vec![
+        ("data", data.into()),
+        ("kn", p.kn.to_string()),
+        ("kt", p.kt.to_string()),
+        ("gn", p.gamma_n.to_string()),
+        ("gt", p.gamma_t.to_string()),
+        ("mu", p.mu.to_string()),
+        ("dt", p.dt.to_string()),
+        ("skin", p.skin.to_string()),
+    ]
+}
+
+/// Serial LAMMPS running `input` in `dir`, logging to `log`, with the `-var` values `vars` (a value with
+/// spaces is the list of an index variable).
+pub fn lammps_command(lmp: &Path, dir: &Path, input: &str, log: &str, vars: &[(&str, String)]) -> Command {
+    let mut cmd = Command::new(lmp);
+    cmd.current_dir(dir)
+        .env("OMP_NUM_THREADS", "1")
+        .args(["-nocite", "-screen", "none", "-log", log, "-in", input]);
+    for (k, v) in vars {
+        cmd.arg("-var").arg(k).args(v.split(' '));
+    }
+    cmd
+}
+
+/// The tap protocol of `tapas bench-lammps`, after [`LAMMPS_MODEL`]; `-var` sets L, W, omega, ncyc, thr,
+/// chk, grace, gamma (the list of Γ values: an index variable the outer loop steps through) and ntap.
+pub const LAMMPS_TAPS: &str = r#"
 # The cell: one open-topped box (side walls x = 0, L; front/back y = 0, W; base z = 0), moved as a whole.
 variable        s0 equal -1000000000
 variable        A equal 0.0
@@ -207,23 +238,16 @@ pub fn lammps_taps(lmp: &Path, engine: &Engine, gammas: &[f64], ntap: u32, dir: 
     let input = dir.join("in.tapas");
     let log = dir.join("log.lammps");
     std::fs::write(&data, lammps_data(engine)).map_err(|e| Error::io(&data, e))?;
-    std::fs::write(&input, LAMMPS_INPUT).map_err(|e| Error::io(&input, e))?;
+    std::fs::write(&input, format!("{LAMMPS_MODEL}{LAMMPS_TAPS}")).map_err(|e| Error::io(&input, e))?;
     let p = engine.params();
     let tap = TapConfig::default();
     let c = StaticCriterion::default();
     let cycle = (2.0 * std::f64::consts::PI / (tap.omega() * p.dt)).round() as u64;
     let gamma_list = gammas.iter().map(|g| g.to_string()).collect::<Vec<_>>().join(" ");
-    let vars: Vec<(&str, String)> = vec![
-        ("data", "pack.data".into()),
+    let mut vars = model_vars(p, "pack.data");
+    vars.extend([
         ("L", p.width.to_string()),
         ("W", p.thickness.to_string()),
-        ("kn", p.kn.to_string()),
-        ("kt", p.kt.to_string()),
-        ("gn", p.gamma_n.to_string()),
-        ("gt", p.gamma_t.to_string()),
-        ("mu", p.mu.to_string()),
-        ("dt", p.dt.to_string()),
-        ("skin", p.skin.to_string()),
         ("omega", tap.omega().to_string()),
         ("ncyc", cycle.to_string()),
         ("thr", c.ke_threshold.to_string()),
@@ -231,20 +255,8 @@ pub fn lammps_taps(lmp: &Path, engine: &Engine, gammas: &[f64], ntap: u32, dir: 
         ("grace", c.rotation_grace_steps.to_string()),
         ("gamma", gamma_list),
         ("ntap", ntap.to_string()),
-    ];
-    let mut cmd = Command::new(lmp);
-    cmd.current_dir(dir).env("OMP_NUM_THREADS", "1").args([
-        "-nocite",
-        "-screen",
-        "none",
-        "-log",
-        "log.lammps",
-        "-in",
-        "in.tapas",
     ]);
-    for (k, v) in &vars {
-        cmd.arg("-var").arg(k).args(v.split(' '));
-    }
+    let mut cmd = lammps_command(lmp, dir, "in.tapas", "log.lammps", &vars);
     let c0 = cputime::children_seconds();
     let wall = std::time::Instant::now();
     let status = cmd.status().map_err(|e| Error::io(lmp, e))?;

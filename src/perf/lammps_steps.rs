@@ -1,14 +1,13 @@
 //! LAMMPS for a fixed number of steps on a tapas pack, for `tapas bench-sizes`: `read_data`, the model
-//! of `bench_lammps::LAMMPS_INPUT` (pairs and walls `gran/hooke/history`, `nve/sphere`, gravity), the cell
+//! of `bench_lammps::LAMMPS_MODEL` (pairs and walls `gran/hooke/history`, `nve/sphere`, gravity), the cell
 //! at rest or from the start of a Γ = 10 cycle, then `run STEPS`; the time is LAMMPS's own "Loop time"
 //! (setup, reading and the first neighbour build excluded). LAMMPS keeps its default spatial sort of the
 //! atoms (`atom_modify sort`, every 1000 steps).
 
 use std::path::Path;
-use std::process::Command;
 
 use crate::error::{Error, Result};
-use crate::perf::bench_lammps::lammps_data_of;
+use crate::perf::bench_lammps::{LAMMPS_MODEL, lammps_command, lammps_data_of, model_vars};
 use crate::run::config::TapConfig;
 use crate::sim::Params;
 use crate::sim::engine::Snapshot;
@@ -32,23 +31,8 @@ impl Phase {
     }
 }
 
-/// The LAMMPS input; `-var` sets data, L, W, kn, kt, gn, gt, mu, dt, skin, omega, ncyc, A and steps.
-pub const INPUT: &str = r#"# The tapas model for a fixed number of steps (`tapas bench-sizes`). Reduced units m = g = d = 1.
-units           lj
-atom_style      sphere
-dimension       3
-boundary        f f f
-newton          off
-comm_modify     vel yes
-atom_modify     map array
-read_data       ${data}
-
-pair_style      gran/hooke/history ${kn} ${kt} ${gn} ${gt} ${mu} 1
-pair_coeff      * *
-neighbor        ${skin} bin
-neigh_modify    delay 0 every 1 check yes
-timestep        ${dt}
-
+/// The fixed-step protocol, after `bench_lammps::LAMMPS_MODEL`; `-var` sets L, W, omega, ncyc, A and steps.
+pub const STEPS: &str = r#"
 # The cell, moved as A sin(ω t) for one cycle from step 0 (A = 0: at rest).
 variable        zc equal "(step<v_ncyc)*v_A*sin(v_omega*step*dt)"
 region          cell block 0.0 ${L} 0.0 ${W} 0.0 1.0e4 open 6 move NULL NULL v_zc units box
@@ -66,43 +50,25 @@ pub fn run(lmp: &Path, p: &Params, snap: &Snapshot, phase: Phase, steps: u64, di
     let input = dir.join("in.steps");
     let log = dir.join("log.steps");
     std::fs::write(&data, lammps_data_of(p, &snap.kin)).map_err(|e| Error::io(&data, e))?;
-    std::fs::write(&input, INPUT).map_err(|e| Error::io(&input, e))?;
+    std::fs::write(&input, format!("{LAMMPS_MODEL}{STEPS}")).map_err(|e| Error::io(&input, e))?;
     let tap = TapConfig::default();
     let cycle = (2.0 * std::f64::consts::PI / (tap.omega() * p.dt)).round() as u64;
     let amplitude = match phase {
         Phase::Rest => 0.0,
         Phase::Tap => tap.amplitude(crate::perf::bench_sizes::TAP_GAMMA),
     };
-    let vars: [(&str, String); 14] = [
-        ("data", "pack.data".into()),
+    let mut vars = model_vars(p, "pack.data");
+    vars.extend([
         ("L", p.width.to_string()),
         ("W", p.thickness.to_string()),
-        ("kn", p.kn.to_string()),
-        ("kt", p.kt.to_string()),
-        ("gn", p.gamma_n.to_string()),
-        ("gt", p.gamma_t.to_string()),
-        ("mu", p.mu.to_string()),
-        ("dt", p.dt.to_string()),
-        ("skin", p.skin.to_string()),
         ("omega", tap.omega().to_string()),
         ("ncyc", cycle.to_string()),
         ("A", amplitude.to_string()),
         ("steps", steps.to_string()),
-    ];
-    let mut cmd = Command::new(lmp);
-    cmd.current_dir(dir).env("OMP_NUM_THREADS", "1").args([
-        "-nocite",
-        "-screen",
-        "none",
-        "-log",
-        "log.steps",
-        "-in",
-        "in.steps",
     ]);
-    for (k, v) in &vars {
-        cmd.arg("-var").arg(k).arg(v);
-    }
-    let status = cmd.status().map_err(|e| Error::io(lmp, e))?;
+    let status = lammps_command(lmp, dir, "in.steps", "log.steps", &vars)
+        .status()
+        .map_err(|e| Error::io(lmp, e))?;
     if !status.success() {
         return Err(Error::Format {
             path: log,
