@@ -7,7 +7,7 @@
 //! and settled again, which keeps the preparation within minutes (packs are made once and kept). Their
 //! grains are numbered in a seeded random order: tapping scrambles any order within tens of taps (in the
 //! stored runs the median label distance of contact partners reaches that of a random numbering by tap 20,
-//! docs/performance.md), so that is the order an aged pack has. tapas is timed on it renumbered in space
+//! docs/speed-vs-error.md), so that is the order an aged pack has. tapas is timed on it renumbered in space
 //! order, as every tap now starts (`Engine::renumber_in_space`), and, 1 thread, on the scrambled order.
 
 use std::path::{Path, PathBuf};

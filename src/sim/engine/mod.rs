@@ -221,7 +221,7 @@ impl Engine {
 
     /// Reorders the grains in memory in space order (`sim::order::spatial_order`, cells of the listing
     /// distance, ties by label), so that the neighbours a step reads are near each other in memory however
-    /// wide the cell: tapping scrambles any order within tens of taps (docs/performance.md). The physical
+    /// wide the cell: tapping scrambles any order within tens of taps (docs/speed-vs-error.md). The physical
     /// state is unchanged; every per-grain accessor is by index, [`Engine::labels`] gives the label of each
     /// index and the `*_by_label` accessors the state in label order. The engine continues as one restored
     /// from its snapshot would (`from_snapshot`: every setting off, every grain awake), so a run that
