@@ -10,6 +10,10 @@ use std::time::Duration;
 use tapas::io::schema;
 use tapas::io::table::Table;
 
+mod common;
+
+use common::is_root;
+
 const TAPAS: &str = env!("CARGO_BIN_EXE_tapas");
 
 /// N = 60 grains, L = 8.3 (h = 7), Γ = 6 then 4, 3 taps each: 7 configurations, a few seconds.
@@ -275,14 +279,6 @@ fn killed_campaign_finishes_only_its_missing_runs_and_files_do_not_depend_on_job
         );
     }
     std::fs::remove_dir_all(&dir).unwrap();
-}
-
-fn is_root() -> bool {
-    Command::new("id")
-        .arg("-u")
-        .output()
-        .map(|o| o.stdout.starts_with(b"0\n"))
-        .unwrap_or(false)
 }
 
 #[test]

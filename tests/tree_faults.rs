@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 mod common;
 
-use common::copy_tree;
+use common::{copy_tree, is_root};
 
 const TAPAS: &str = env!("CARGO_BIN_EXE_tapas");
 
@@ -172,14 +172,6 @@ fn killed_tree_commands_leave_each_output_as_it_was_or_complete() {
     }
     assert_eq!(outputs(&tree), complete);
     let _ = std::fs::remove_dir_all(&tree);
-}
-
-fn is_root() -> bool {
-    Command::new("id")
-        .arg("-u")
-        .output()
-        .map(|o| o.stdout.starts_with(b"0\n"))
-        .unwrap_or(false)
 }
 
 /// Fills the file system holding `dir` with one file, until the kernel says it is full.
