@@ -136,13 +136,18 @@ pub fn cached_pack(params: &Params, n: usize, file: &Path) -> Result<Snapshot> {
         return Ok(checkpoint::load(file)?.snapshot);
     }
     let e = settled_pack(params, n, 1, &StaticCriterion::default(), 3_000_000)?;
+    save_pack(file, e.snapshot())
+}
+
+/// Keeps a prepared pack in `file` as a checkpoint before any tap; returns the snapshot.
+pub fn save_pack(file: &Path, snapshot: Snapshot) -> Result<Snapshot> {
     let c = Checkpoint {
         position: Position {
             taps_done: 0,
             gamma_index: 0,
             tap_in_gamma: 0,
         },
-        snapshot: e.snapshot(),
+        snapshot,
     };
     checkpoint::save(file, &c)?;
     Ok(c.snapshot)

@@ -21,7 +21,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::error::{Error, Result};
 use crate::perf::cputime;
 use crate::perf::lammps_steps::{self, Phase};
-use crate::run::checkpoint::{self, Checkpoint, Position};
+use crate::run::checkpoint;
 use crate::run::config::TapConfig;
 use crate::sim::engine::Snapshot;
 use crate::sim::pack::{StaticCriterion, settle, settled_pack};
@@ -128,16 +128,7 @@ pub fn pack(case: SizeCase, dir: &Path, cap: u64, log: &mut impl FnMut(&str)) ->
         out.steps,
         if out.reached { "static" } else { "capped" }
     ));
-    let c = Checkpoint {
-        position: Position {
-            taps_done: 0,
-            gamma_index: 0,
-            tap_in_gamma: 0,
-        },
-        snapshot: e.snapshot(),
-    };
-    checkpoint::save(&file, &c)?;
-    Ok((params, c.snapshot))
+    Ok((params, crate::perf::bench::save_pack(&file, e.snapshot())?))
 }
 
 /// Mean height of the grains' tops, 2 ⟨z⟩ + d/2 [d]: what "h" means for a pack of uniform density.
