@@ -33,7 +33,7 @@ fn main() {
             params.dt = 2e-4;
             params.predicted_velocity = true;
         }
-        c = StaticCriterion::campaign();
+        c = tapas::run::preset::SettlePreset::quick().criterion;
         e = tapas::sim::Engine::from_snapshot(params.clone(), &e.snapshot(), 1).unwrap();
     }
     let tap = TapConfig::default();

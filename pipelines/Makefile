@@ -8,7 +8,7 @@
 #   make -C pipelines bench-lammps    side by side with LAMMPS (installs Debian's lammps if missing)
 #
 # Every stage is a target whose inputs are files of one run (or, for ensemble and plot, of the tree), so
-# `make -j N` runs N realizations at once, and editing a layer parameter (DEPTH=…) re-runs only the layer
+# `make -j N` runs N realizations at once, and a changed layer (LAYER=D12_T3_M2) re-runs only the layer
 # and what depends on it: stored runs are re-analysed without re-simulating.
 
 CARGO ?= cargo
@@ -30,7 +30,7 @@ JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 # so the demo measures means 5 d below the surface (as the paper's Fig. 2 layer) and fluctuations in a
 # 3 d + 8 d layer. The paper-scale target uses the paper's layers (Sec. III D): D = 10, T = 3 and T = 15.
 demo:
-	$(MAKE) -j$(JOBS) campaign CAMPAIGN=demo.toml NAME=demo DEPTH=5 THICKNESS=3 FDEPTH=3 FTHICKNESS=8 K_AVG=4 \
+	$(MAKE) -j$(JOBS) campaign CAMPAIGN=demo.toml NAME=demo LAYER=D5_T3_M2 FLAYER=D3_T8_M2 K_AVG=4 \
 	  EXTRA_LAYERS=D5_T3_M2_flat
 
 # The findings' confirmation campaign (findings.toml, about 1.5 h on 2 cores): the paper's layers, the
@@ -41,12 +41,12 @@ demo:
 # Every layer keeps its grains 2 d above the base (_B2), as 2 d from the walls.
 FINDINGS_LAYERS := D17_T1_M2_B2 D16_T3_M2_B2 D15_T5_M2_B2 D13_T9_M2_B2 D10_T3_M2_B2_flat
 findings:
-	$(MAKE) -j$(JOBS) campaign CAMPAIGN=findings.toml NAME=findings DEPTH=10 THICKNESS=3 FDEPTH=10 FTHICKNESS=15 \
-	  BASE=2 K_AVG=16 EXTRA_LAYERS="$(FINDINGS_LAYERS)"
+	$(MAKE) -j$(JOBS) campaign CAMPAIGN=findings.toml NAME=findings LAYER=D10_T3_M2_B2 FLAYER=D10_T15_M2_B2 \
+	  K_AVG=16 EXTRA_LAYERS="$(FINDINGS_LAYERS)"
 
 findings-development:
-	$(MAKE) -j$(JOBS) campaign CAMPAIGN=findings-development.toml NAME=findings-development DEPTH=10 THICKNESS=3 \
-	  FDEPTH=10 FTHICKNESS=15 BASE=2 K_AVG=5 EXTRA_LAYERS="D10_T1_M2_B2 D10_T2_M2_B2 D10_T5_M2_B2 D10_T8_M2_B2 D10_T3_M2_B2_flat"
+	$(MAKE) -j$(JOBS) campaign CAMPAIGN=findings-development.toml NAME=findings-development LAYER=D10_T3_M2_B2 \
+	  FLAYER=D10_T15_M2_B2 K_AVG=5 EXTRA_LAYERS="D10_T1_M2_B2 D10_T2_M2_B2 D10_T5_M2_B2 D10_T8_M2_B2 D10_T3_M2_B2_flat"
 
 FINDINGS_FIGS := $(OUT)/findings/figures-D10_T3_M2_B2-D10_T15_M2_B2
 findings-docs:
@@ -58,15 +58,16 @@ findings-docs:
 	  --figures $(ROOT)/docs/findings/figures --out $(ROOT)/docs/findings
 	rm -f $(ROOT)/docs/findings/figures/*.png
 
+# The paper's layers and K_avg are tapas's defaults (`tapas defaults`).
 paper:
-	$(MAKE) -j$(JOBS) campaign CAMPAIGN=paper.toml NAME=paper DEPTH=10 THICKNESS=3 FDEPTH=10 FTHICKNESS=15 K_AVG=100
+	$(MAKE) -j$(JOBS) campaign CAMPAIGN=paper.toml NAME=paper
 
 # The committed sample (made by `make sample-make`, see data/README.md): analysis and figures only.
 # It is copied first, so the derived files land in $(OUT), not in the repository.
 sample: $(TAPAS)
 	mkdir -p $(OUT)/sample
 	test -d $(OUT)/sample/tree || cp -r $(ROOT)/data/sample/tree $(OUT)/sample/tree
-	$(MAKE) -j$(JOBS) analysis NAME=sample DEPTH=5 THICKNESS=3 FDEPTH=3 FTHICKNESS=8 K_AVG=4
+	$(MAKE) -j$(JOBS) analysis NAME=sample LAYER=D5_T3_M2 FLAYER=D3_T8_M2 K_AVG=4
 
 # ---- one campaign -------------------------------------------------------------------------------------
 CAMPAIGN ?= demo.toml
@@ -74,17 +75,16 @@ NAME ?= demo
 TREE ?= $(OUT)/$(NAME)/tree
 # Figures per pair of layers, so switching layers back and forth never shows stale figures.
 FIGURES ?= $(OUT)/$(NAME)/figures-$(LAYER)-$(FLAYER)
-DEPTH ?= 10
-THICKNESS ?= 3
-FDEPTH ?= 10
-FTHICKNESS ?= 15
-MARGIN ?= 2
-# Least height above the base of a layer grain (0: none; else the names gain _B…).
-BASE ?= 0
-K_AVG ?= 100
-BSUFFIX := $(if $(filter-out 0,$(BASE)),_B$(BASE),)
-LAYER := D$(DEPTH)_T$(THICKNESS)_M$(MARGIN)$(BSUFFIX)
-FLAYER := D$(FDEPTH)_T$(FTHICKNESS)_M$(MARGIN)$(BSUFFIX)
+# Layers by their tapas names, D<depth>_T<thickness>_M<wall margin>[_B<base margin>][_flat] (all in d):
+# LAYER the means', FLAYER the fluctuations'. Their defaults and K_AVG's are tapas's own, included from
+# `tapas defaults` (made after the build; make re-reads this file then).
+DEFAULTS_MK := $(TARGET_DIR)/tapas-defaults.mk
+ifneq ($(MAKECMDGOALS),clean)
+-include $(DEFAULTS_MK)
+endif
+$(DEFAULTS_MK): $(TAPAS)
+	$(TAPAS) defaults > $@.tmp && mv $@.tmp $@
+
 # Further layers for the report (the thickness sweep of F7, the flat layer of F8), e.g. D10_T1_M2 D10_T3_M2_flat.
 EXTRA_LAYERS ?=
 LAYERS := $(sort $(LAYER) $(FLAYER) $(EXTRA_LAYERS))
@@ -118,11 +118,10 @@ $(TREE)/%/stress.parquet: $(TREE)/%/taps.parquet
 	$(TAPAS) stress $(TREE)/$*
 
 # Layer files carry their parameters in their names (D…_T…_M…[_B…][_flat]), so several definitions live side
-# by side; one set of rules per layer, its depth, thickness, margin and flatness read back from the name.
-layer_word = $(patsubst $(1)%,%,$(word $(2),$(subst _, ,$(3))))
+# by side; one set of rules per layer, whose parameters tapas reads back from the name (`--from-name`).
 define LAYER_RULES
 $(TREE)/%/layer_$(1).parquet: $(TREE)/%/surface.parquet
-	$(TAPAS) layer $(TREE)/$$* --depth $(call layer_word,D,1,$(1)) --thickness $(call layer_word,T,2,$(1)) --wall-margin $(call layer_word,M,3,$(1)) $(if $(filter flat,$(subst _, ,$(1))),--flat,) $(patsubst B%,--base-margin %,$(filter B%,$(subst _, ,$(1))))
+	$(TAPAS) layer $(TREE)/$$* --from-name $(1)
 
 $(TREE)/%/voronoi_$(1).parquet: $(TREE)/%/layer_$(1).parquet
 	$(TAPAS) voronoi $(TREE)/$$* --layer $(1)

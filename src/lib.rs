@@ -10,6 +10,7 @@ pub mod interop;
 pub mod io;
 pub mod perf;
 pub mod plot;
+pub mod report;
 pub mod run;
 pub mod sim;
 

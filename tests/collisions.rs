@@ -1,4 +1,4 @@
-//! Binary collisions and free flight against closed-form results (DESIGN §1).
+//! Binary collisions and free flight against closed-form results (docs/model.md).
 
 mod common;
 
@@ -58,7 +58,7 @@ fn drop_on_base(p: Params, z0: f64) -> (f64, f64) {
     (-v_out.unwrap() / v_in.unwrap(), steps as f64 * p.dt)
 }
 
-/// The closed-form restitution of the linear spring–dashpot (DESIGN §1), from the contact parameters of
+/// The closed-form restitution of the linear spring–dashpot (docs/model.md), from the contact parameters of
 /// `Params::default()` (k_n = 1e5, γ_n = 150 per unit effective mass): e_n = exp(−(γ_n/2) t_c) with
 /// t_c = π / sqrt(k_n/m_eff − γ_n²/4).
 fn closed_form(m_eff: f64) -> (f64, f64) {
@@ -68,7 +68,7 @@ fn closed_form(m_eff: f64) -> (f64, f64) {
 }
 
 /// The integrator's own answer, independent of the engine: the normal overlap δ of one contact stepped by
-/// velocity Verlet with the dashpot on the half-step velocity (DESIGN §1, LAMMPS `fix nve/sphere`),
+/// velocity Verlet with the dashpot on the half-step velocity (docs/model.md, LAMMPS `fix nve/sphere`),
 /// δ'' = g − (k_n/m_eff) δ − γ_n δ' while δ > 0 and g (pushing into the contact) otherwise. Starts at
 /// overlap `delta` (negative: a gap) and approach speed `u`; returns (restitution −v_out/v_in measured as
 /// `head_on` and `drop_on_base` do, steps in contact).

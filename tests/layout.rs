@@ -1,27 +1,54 @@
-//! The data flows one way — sim → run → io → analysis → ensemble → plot, with cli and perf on top — so
-//! no module imports one above it; interop (imports, exports, info) sits on io and never names sim or run;
-//! ensemble reads the stage tables through io, never through analysis, and plot reads no stage driver.
+//! The data flows one way — sim → run → io → analysis → ensemble → plot → report, with cli and perf on
+//! top — so no module imports one above it; interop (imports, exports) sits on io and never names sim or
+//! run; ensemble reads the stage tables through io, never through analysis, and plot reads no stage driver.
 //! Read from the sources as text: a `crate::…` path (also inside `crate::{…}` groups, over several lines)
 //! into a forbidden module fails here, naming the file and line.
 
 use std::path::Path;
 
 /// Each layer of the flow and the module paths it must not name (a path forbids itself and below).
-const RULES: [(&str, &[&str]); 7] = [
+const RULES: [(&str, &[&str]); 8] = [
     (
         "sim",
-        &["run", "io", "analysis", "ensemble", "plot", "cli", "perf"],
+        &[
+            "run", "io", "analysis", "ensemble", "plot", "report", "cli", "perf",
+        ],
     ),
-    ("run", &["analysis", "ensemble", "plot", "cli", "perf"]),
+    ("run", &["analysis", "ensemble", "plot", "report", "cli", "perf"]),
     (
         "io",
-        &["sim", "run", "analysis", "ensemble", "plot", "cli", "perf"],
+        &[
+            "sim", "run", "analysis", "ensemble", "plot", "report", "cli", "perf",
+        ],
     ),
-    ("analysis", &["sim", "run", "ensemble", "plot", "cli", "perf"]),
-    ("ensemble", &["sim", "run", "analysis", "plot", "cli", "perf"]),
-    ("plot", &["sim", "run", "analysis::stages", "cli", "perf"]),
+    (
+        "analysis",
+        &["sim", "run", "ensemble", "plot", "report", "cli", "perf"],
+    ),
+    (
+        "ensemble",
+        &["sim", "run", "analysis", "plot", "report", "cli", "perf"],
+    ),
+    (
+        "plot",
+        &["sim", "run", "analysis::stages", "report", "cli", "perf"],
+    ),
+    // The last sink reads what is below it; of the run driver only the configuration's types, to
+    // recognise a stored run.toml's settle by its parsed values.
+    (
+        "report",
+        &[
+            "sim::engine",
+            "run::simulate",
+            "run::campaign",
+            "run::checkpoint",
+            "analysis::stages",
+            "cli",
+            "perf",
+        ],
+    ),
     // Imports and exports replicate the data contract through io, never by calling the simulator.
-    ("interop", &["sim", "run", "plot", "cli", "perf"]),
+    ("interop", &["sim", "run", "plot", "report", "cli", "perf"]),
 ];
 
 fn rust_files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {

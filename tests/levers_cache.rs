@@ -7,7 +7,6 @@ use tapas::analysis::layer::LayerParams;
 use tapas::perf::levers::{
     LeversParams, Measured, Sample, SettleVariant, default_chains, default_settles, measure,
 };
-use tapas::sim::pack::StaticCriterion;
 
 fn params(dir: &Path) -> LeversParams {
     LeversParams {
@@ -25,7 +24,7 @@ fn params(dir: &Path) -> LeversParams {
         // The campaign's settle as the reference: the cheapest that reaches rest.
         settles: vec![SettleVariant {
             name: "paper".into(),
-            criterion: StaticCriterion::campaign(),
+            criterion: tapas::run::preset::SettlePreset::quick().criterion,
             ballistic: true,
             ballistic_grains: true,
         }],

@@ -1,8 +1,8 @@
-//! The campaign settle is defined once (`StaticCriterion::campaign()` with ballistic flight): the campaign
+//! The quick settle is defined once (`SettlePreset::quick()`: criterion and ballistic flight): the campaign
 //! files that claim to use it must say exactly that, so a change to one is caught in the others.
 
 use tapas::run::campaign::CampaignConfig;
-use tapas::sim::pack::StaticCriterion;
+use tapas::run::preset::SettlePreset;
 
 fn campaign(file: &str) -> CampaignConfig {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -16,8 +16,10 @@ fn campaign(file: &str) -> CampaignConfig {
 fn paper_and_findings_campaigns_use_the_defined_settle() {
     for file in ["paper.toml", "findings.toml"] {
         let c = campaign(file);
-        assert_eq!(c.run.static_criterion, StaticCriterion::campaign(), "{file}");
-        assert!(c.run.model.ballistic && c.run.model.ballistic_grains, "{file}");
+        let quick = SettlePreset::quick();
+        assert_eq!(c.run.static_criterion, quick.criterion, "{file}");
+        assert!(quick.is_used_by(&c.run), "{file}");
+        assert_eq!(SettlePreset::of(&c.run), Some(quick), "{file}");
         // The paper's integration step: the predicted-velocity opt-in is not on.
         assert_eq!(c.run.model.dt, 1e-4, "{file}");
         assert!(!c.run.model.predicted_velocity, "{file}");

@@ -115,14 +115,15 @@ fn paper_campaign() -> tapas::run::campaign::CampaignConfig {
 }
 
 #[test]
-fn the_paper_campaign_settles_as_static_criterion_paper() {
-    // `tapas bench-lammps` and `tapas levers` time `StaticCriterion::campaign()` as the campaign's settle, so
+fn the_paper_campaign_settles_with_the_quick_settle() {
+    // `tapas bench-lammps` and `tapas levers` time `SettlePreset::quick()` as the campaign's settle, so
     // the two must not drift apart.
     let c = paper_campaign();
-    assert_eq!(c.run.static_criterion, StaticCriterion::campaign());
+    let quick = tapas::run::preset::SettlePreset::quick();
+    assert!(quick.is_used_by(&c.run));
     assert!(c.run.model.ballistic && c.run.model.ballistic_grains);
     // Its coarse step starts on a landed bed, and the criterion is the translational one at 1e-5.
-    let p = StaticCriterion::campaign();
+    let p = quick.criterion;
     assert_eq!((p.settle_dt, p.settle_dt_below), (3.5e-4, 1e-2));
     assert_eq!((p.include_rotation, p.ke_threshold), (false, 1e-5));
 }
@@ -189,7 +190,7 @@ fn the_paper_settle_chain_levers_run_the_paper_campaigns_model_and_criterion() {
         unit_width(&tapas::sim::Params::default())
     );
     assert_eq!(
-        unit_width(&tapas::perf::levers::paper_settle_model(stepped.params.clone())),
+        unit_width(&tapas::run::preset::SettlePreset::quick().model(stepped.params.clone())),
         campaign
     );
     assert_eq!(stepped.criterion, c.run.static_criterion);

@@ -1,8 +1,6 @@
 # The demo campaign with the layers of `make -C pipelines demo` (the Snakefile's defaults).
 campaign: demo.toml
 name: demo
-depth: 5
-thickness: 3
-fdepth: 3
-fthickness: 8
+layer: D5_T3_M2
+fluct_layer: D3_T8_M2
 k_avg: 4

@@ -1,8 +1,6 @@
 # The paper-scale campaign with the layers of `make -C pipelines paper` (the paper's Sec. III D).
 campaign: paper.toml
 name: paper
-depth: 10
-thickness: 3
-fdepth: 10
-fthickness: 15
+layer: D10_T3_M2
+fluct_layer: D10_T15_M2
 k_avg: 100

@@ -1,8 +1,6 @@
 # A campaign of about a minute on 2 cores (smoke.toml), for the pipeline checks in .ci/.
 campaign: smoke.toml
 name: smoke
-depth: 3
-thickness: 3
-fdepth: 2
-fthickness: 6
+layer: D3_T3_M2
+fluct_layer: D2_T6_M2
 k_avg: 3

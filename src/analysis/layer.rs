@@ -13,8 +13,11 @@
 use crate::error::{Error, Result};
 
 /// The name of the default layer definition ([`LayerParams::default`]), the default of every command that
-/// takes a layer.
+/// takes a layer (and of the pipelines' `LAYER`, through `tapas defaults`).
 pub const DEFAULT_NAME: &str = "D10_T3_M2";
+
+/// The name of the default layer of the fluctuations ([`LayerParams::fluctuations`]: the paper's 15 d).
+pub const FLUCT_NAME: &str = "D10_T15_M2";
 
 /// Where the layer sits (all in grain diameters).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -45,6 +48,14 @@ impl Default for LayerParams {
 }
 
 impl LayerParams {
+    /// The paper's layer of the fluctuations (Sec. III D): the default layer, 15 d thick.
+    pub fn fluctuations() -> Self {
+        LayerParams {
+            thickness: 15.0,
+            ..LayerParams::default()
+        }
+    }
+
     /// Checks depth ≥ 0, thickness > 0 and wall_margin ≥ 0, all finite; the error names the parameter.
     pub fn validate(&self) -> Result<()> {
         check("depth", self.depth, self.depth >= 0.0, "a finite number ≥ 0")?;
@@ -303,6 +314,7 @@ mod tests {
     fn names_round_trip_and_the_default_name_is_the_default() {
         assert_eq!(LayerParams::default().default_name(), DEFAULT_NAME);
         assert_eq!(LayerParams::from_name(DEFAULT_NAME), Some(LayerParams::default()));
+        assert_eq!(LayerParams::fluctuations().default_name(), FLUCT_NAME);
         for p in [
             LayerParams {
                 depth: 5.0,

@@ -10,7 +10,8 @@ use crate::interop::contacts::{LAMMPS_LAYOUT, LIGGGHTS_LAYOUT, parse_layout};
 use crate::interop::import::{Axes, ImportOptions, import};
 use crate::interop::run_writer::hive_dir;
 use crate::interop::tap_sources::{Pattern, read_manifest};
-use crate::interop::{export_lammps_data, export_xyz, info};
+use crate::interop::{export_lammps_data, export_xyz};
+use crate::io::inspect;
 
 /// `tapas import …`.
 #[derive(Debug, Subcommand)]
@@ -234,11 +235,11 @@ pub(super) fn run_export(cmd: &ExportCmd) -> anyhow::Result<()> {
 }
 
 pub(super) fn run_info(a: &InfoArgs) -> anyhow::Result<()> {
-    let t = info::inspect(&a.path)?;
+    let t = inspect::inspect(&a.path)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&t)?);
     } else {
-        print!("{}", info::render(&t));
+        print!("{}", inspect::render(&t));
     }
     Ok(())
 }

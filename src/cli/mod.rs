@@ -51,6 +51,8 @@ pub enum Command {
     Campaign(CampaignArgs),
     /// Prints a commented default run.toml.
     InitConfig,
+    /// Prints the analysis defaults (layers, K_avg) as `make` variables, for the pipelines to include.
+    Defaults,
     /// Free-surface profile and grain depths of every configuration (surface.parquet, profile.parquet).
     Surface(SurfaceArgs),
     /// Membership of the layer of analysis (layer_NAME.parquet).
@@ -93,6 +95,17 @@ pub fn error_text(e: &anyhow::Error) -> String {
     text
 }
 
+/// The defaults the pipelines share with the commands, as `make` assignments that a command line or the
+/// environment overrides (`?=`): the layers of the means and of the fluctuations, and K_avg.
+pub fn make_defaults() -> String {
+    format!(
+        "# Written by `tapas defaults`: the commands' own defaults.\nLAYER ?= {}\nFLAYER ?= {}\nK_AVG ?= {}\n",
+        crate::analysis::layer::DEFAULT_NAME,
+        crate::analysis::layer::FLUCT_NAME,
+        crate::ensemble::statistics::DEFAULT_K_AVG
+    )
+}
+
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
@@ -105,6 +118,10 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Campaign(a) => simulate::run_campaign_cmd(&a),
         Command::InitConfig => {
             print!("{}", crate::run::config::commented_default());
+            Ok(())
+        }
+        Command::Defaults => {
+            print!("{}", make_defaults());
             Ok(())
         }
         Command::Surface(a) => stages::stage_surface(&a),
@@ -131,5 +148,13 @@ mod tests {
         assert_eq!(text, "t/a.parquet: No space left on device (os error 28)");
         let e = anyhow::anyhow!("inner cause").context("outer");
         assert_eq!(super::error_text(&e), "outer: inner cause");
+    }
+
+    #[test]
+    fn the_make_defaults_are_the_commands_defaults() {
+        assert_eq!(
+            super::make_defaults().lines().skip(1).collect::<Vec<_>>(),
+            ["LAYER ?= D10_T3_M2", "FLAYER ?= D10_T15_M2", "K_AVG ?= 100"]
+        );
     }
 }

@@ -222,8 +222,9 @@ pub(super) fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
             width: l.trim().parse().map_err(|_| bad())?,
         });
     }
-    // The settle of `pipelines/paper.toml` (docs/speed-vs-error.md: each part within error).
-    let fast = StaticCriterion::campaign();
+    // The quick settle of the campaigns (docs/speed-vs-error.md: each part within error).
+    let quick = crate::run::preset::SettlePreset::quick();
+    let fast = quick.criterion;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.jobs.max(1))
         .build()?;
@@ -233,7 +234,7 @@ pub(super) fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
         let engine = prepared(sys, a.seed)?;
         let dir = work_dir(&a.dir, sys);
         let plain = engine.params().clone();
-        let jumps = crate::perf::levers::paper_settle_model(plain.clone());
+        let jumps = quick.model(plain.clone());
         let predicted = crate::perf::levers::predicted_at_2e4(jumps.clone());
         let coarse = crate::perf::levers::predicted_at(jumps.clone(), fast.settle_dt);
         let reference = StaticCriterion::default();

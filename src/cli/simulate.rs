@@ -10,7 +10,8 @@ use clap::Args;
 
 use crate::run::campaign::{CampaignConfig, run_campaign};
 use crate::run::config::RunConfig;
-use crate::run::simulate::{Mode, Progress, simulate, split_recorded_version};
+use crate::run::config::split_recorded_version;
+use crate::run::simulate::{Mode, Progress, simulate};
 
 /// Flags of `tapas simulate`.
 #[derive(Debug, Args)]

@@ -40,24 +40,28 @@ pub struct LayerArgs {
     /// Run directory or campaign tree.
     pub path: PathBuf,
     /// Depth D of the layer's top below the free surface [d].
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = LayerParams::default().depth)]
     pub depth: f64,
     /// Thickness T [d] (the paper: 3; 15 for fluctuations).
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = LayerParams::default().thickness)]
     pub thickness: f64,
     /// Minimum distance of a layer grain's centre from the side walls [d].
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = LayerParams::default().wall_margin)]
     pub wall_margin: f64,
     /// A horizontal band: depth below the configuration's mean surface height, not the local surface
     /// (the paper's Sec. III D comparison; default name D…_T…_M…_flat; needs profile.parquet).
     #[arg(long)]
     pub flat: bool,
     /// Least height of a layer grain's centre above the base [d] (default 0; name suffix _B…).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = LayerParams::default().base_margin)]
     pub base_margin: f64,
     /// Name of this layer definition (default from the parameters, e.g. D10_T3_M2).
     #[arg(long)]
     pub name: Option<String>,
+    /// The layer whose default name this is (`D10_T3_M2_B2_flat`): its parameters read from the name,
+    /// instead of the flags above (the pipelines name layers this way).
+    #[arg(long, conflicts_with_all = ["depth", "thickness", "wall_margin", "flat", "base_margin", "name"])]
+    pub from_name: Option<String>,
 }
 
 /// A path and the layer definition to use.
@@ -108,12 +112,17 @@ pub(super) fn stage_surface(a: &SurfaceArgs) -> anyhow::Result<()> {
 }
 
 pub(super) fn stage_layer(a: &LayerArgs) -> anyhow::Result<()> {
-    let p = LayerParams {
-        depth: a.depth,
-        thickness: a.thickness,
-        wall_margin: a.wall_margin,
-        flat: a.flat,
-        base_margin: a.base_margin,
+    let p = match &a.from_name {
+        Some(n) => LayerParams::from_name(n).ok_or_else(|| {
+            anyhow::anyhow!("--from-name {n}: not a layer's default name (D<depth>_T<thickness>_M<margin>[_B<base>][_flat])")
+        })?,
+        None => LayerParams {
+            depth: a.depth,
+            thickness: a.thickness,
+            wall_margin: a.wall_margin,
+            flat: a.flat,
+            base_margin: a.base_margin,
+        },
     };
     p.validate()?;
     let name = a.name.clone().unwrap_or_else(|| p.default_name());

@@ -20,6 +20,10 @@ use crate::io::schema::Columns;
 use crate::io::schema::{self, ColumnData, campaign_col, hive, run_col, stage_col};
 use crate::io::table::Table;
 
+/// Configurations averaged per realization and Γ unless told otherwise: the paper's last 100 taps
+/// (Sec. III C); the default of `tapas ensemble`, `tapas report` and the pipelines' `K_AVG`.
+pub const DEFAULT_K_AVG: u32 = 100;
+
 /// Parameters of the ensemble stage.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EnsembleParams {

@@ -7,7 +7,6 @@ pub mod contacts;
 pub mod export_lammps_data;
 pub mod export_xyz;
 pub mod import;
-pub mod info;
 pub mod lammps_dump;
 pub mod run_writer;
 pub mod tap_sources;

@@ -6,18 +6,15 @@ use std::path::{Path, PathBuf};
 use crate::error::{Error, Result};
 use crate::io::lock::{Access, lock_beside};
 use crate::io::parquet::write_table;
-use crate::io::run_dir::{RUN_TOML, atomic_write};
-use crate::io::schema::{self, ContactRow, TapRow, configs_batch, contacts_batch, hive, taps_batch};
+use crate::io::run_dir::{HiveKeys, RUN_TOML, atomic_write};
+use crate::io::schema::{self, ContactRow, TapRow, configs_batch, contacts_batch, taps_batch};
 
 use super::import::{Config, ImportOptions, Imported};
 use crate::io::schema::metadata;
 
 /// `TREE/L=…/h=…/realization=R` for `n_grains` grains in a cell of width `width`, as campaigns name runs.
 pub fn hive_dir(tree: &Path, width: f64, n_grains: usize, realization: u32) -> PathBuf {
-    let h = (n_grains as f64 / width * (1.0 + 1e-12)).floor() as u64;
-    tree.join(format!("{}={width}", hive::WIDTH))
-        .join(format!("{}={h}", hive::HEIGHT))
-        .join(format!("{}={realization}", hive::REALIZATION))
+    tree.join(HiveKeys::of_grains(width, n_grains, realization).partition())
 }
 
 /// What an import cannot know, and what tapas does instead; stored in run.toml and the provenance.

@@ -3,6 +3,7 @@
 //! tables a stage reads and writes in a run directory ([`stage_files`]) and the locks of their writers
 //! ([`lock`]).
 
+pub mod inspect;
 pub mod lock;
 pub mod parquet;
 pub mod run_dir;

@@ -116,6 +116,7 @@ pub fn read_run_info(dir: &Path) -> Result<RunInfo> {
 }
 
 /// The hive keys of a run directory `…/L=…/h=…/realization=…/`: which system and realization it is.
+/// [`HiveKeys::partition`] builds the path and [`hive_keys`] parses it back; nothing else spells it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HiveKeys {
     /// Cell width L [d].
@@ -124,6 +125,29 @@ pub struct HiveKeys {
     pub height: f64,
     /// Realization index.
     pub realization: u32,
+}
+
+impl HiveKeys {
+    /// The keys of the run of `n_grains` grains in a cell of width `width`: h = int(N/L), as
+    /// campaigns size their columns (N = ceil(h L)), so the quotient is floored with a relative
+    /// tolerance that absorbs ceil's rounding.
+    pub fn of_grains(width: f64, n_grains: usize, realization: u32) -> HiveKeys {
+        let height = (n_grains as f64 / width * (1.0 + 1e-12)).floor();
+        HiveKeys {
+            width,
+            height,
+            realization,
+        }
+    }
+
+    /// The partition path `L=27.3/h=20/realization=3` (relative; join it to a tree). Numbers print in
+    /// Rust's shortest round-trip form, so [`hive_keys`] reads back exactly these keys.
+    pub fn partition(&self) -> PathBuf {
+        use schema::hive;
+        PathBuf::from(format!("{}={}", hive::WIDTH, self.width))
+            .join(format!("{}={}", hive::HEIGHT, self.height))
+            .join(format!("{}={}", hive::REALIZATION, self.realization))
+    }
 }
 
 /// The hive keys of run directory `dir`, from its last three path components; the error names the
@@ -173,4 +197,29 @@ pub fn hive_keys(dir: &Path) -> Result<HiveKeys> {
         height: num(1, hive::HEIGHT)?,
         realization,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn partitions_parse_back_to_their_keys() {
+        // N = ceil(h L) of the campaigns, and one N that is not (100 grains at L = 8.3: h = 12).
+        for (w, n, r, h) in [
+            (27.3, 546, 3, 20.0),
+            (13.3, 266, 0, 20.0),
+            (55.3, 2212, 17, 40.0),
+            (8.3, 100, 1, 12.0),
+        ] {
+            let k = HiveKeys::of_grains(w, n, r);
+            assert_eq!(k.height, h, "L = {w}, N = {n}");
+            let dir = Path::new("tree").join(k.partition());
+            assert_eq!(hive_keys(&dir).unwrap(), k);
+        }
+        assert_eq!(
+            HiveKeys::of_grains(27.3, 546, 3).partition(),
+            PathBuf::from("L=27.3/h=20/realization=3")
+        );
+    }
 }

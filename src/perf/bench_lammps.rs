@@ -3,7 +3,7 @@
 //! criterion, serially; the table gives particle-steps per CPU second, steps per tap and CPU seconds per
 //! static configuration of each, and their ratios.
 //!
-//! The LAMMPS input ([`LAMMPS_MODEL`] then [`LAMMPS_TAPS`]) is this project's own transcription of DESIGN §1: `gran/hooke/history`
+//! The LAMMPS input ([`LAMMPS_MODEL`] then [`LAMMPS_TAPS`]) is this project's own transcription of docs/model.md: `gran/hooke/history`
 //! with the paper's numbers for pairs and, through `fix wall/gran/region` on one moving open box, for the
 //! five walls; the box moves as A sin ω(t − t0) for one cycle; the settle stops when the mean translational
 //! KE per grain is below the threshold at two checks 100 steps apart, then waits (≤ the grace steps) for

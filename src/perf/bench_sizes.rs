@@ -24,7 +24,7 @@ use crate::perf::lammps_steps::{self, Phase};
 use crate::run::checkpoint;
 use crate::run::config::TapConfig;
 use crate::sim::engine::Snapshot;
-use crate::sim::pack::{StaticCriterion, settle, settled_pack};
+use crate::sim::pack::{settle, settled_pack};
 use crate::sim::{Engine, Params};
 
 /// One pack of the benchmark: `tiles` copies of a poured pack of `base_n` grains in a cell `base_width` wide.
@@ -90,7 +90,7 @@ pub fn pack(case: SizeCase, dir: &Path, cap: u64, log: &mut impl FnMut(&str)) ->
         return Ok((params, checkpoint::load(&file)?.snapshot));
     }
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let criterion = StaticCriterion::campaign();
+    let criterion = crate::run::preset::SettlePreset::quick().criterion;
     let tile_params = Params {
         width: case.base_width,
         ..Params::default()

@@ -3,10 +3,10 @@
 //! (`bench`), drawn from numbers `perf` hands over.
 
 pub mod bench;
+pub mod campaign;
 pub mod data;
 pub mod figures;
 pub mod findings;
 pub mod load;
-mod paper;
 mod picture;
 mod render;

@@ -33,10 +33,12 @@ impl System {
     }
     /// The hive partition path of realization `r`.
     pub fn partition(&self, r: u32) -> PathBuf {
-        use crate::io::schema::hive;
-        PathBuf::from(format!("{}={}", hive::WIDTH, self.width))
-            .join(format!("{}={}", hive::HEIGHT, self.height))
-            .join(format!("{}={r}", hive::REALIZATION))
+        crate::io::run_dir::HiveKeys {
+            width: self.width,
+            height: f64::from(self.height),
+            realization: r,
+        }
+        .partition()
     }
 }
 

@@ -101,6 +101,29 @@ impl Default for RunConfig {
     }
 }
 
+/// A run configuration as text, split into the configuration proper and the `tapas_version` a run
+/// directory's run.toml records (None for a hand-written configuration).
+pub fn split_recorded_version(text: &str) -> (String, Option<String>) {
+    let mut version = None;
+    let body: Vec<&str> = text
+        .lines()
+        .filter(|l| match l.strip_prefix("tapas_version") {
+            Some(rest) => {
+                version = Some(
+                    rest.trim_start()
+                        .trim_start_matches('=')
+                        .trim()
+                        .trim_matches('"')
+                        .to_string(),
+                );
+                false
+            }
+            None => true,
+        })
+        .collect();
+    (body.join("\n"), version)
+}
+
 fn bad(name: &str, value: impl ToString, allowed: &str) -> Error {
     Error::Parameter {
         name: name.into(),

@@ -4,4 +4,5 @@
 pub mod campaign;
 pub mod checkpoint;
 pub mod config;
+pub mod preset;
 pub mod simulate;

@@ -19,7 +19,7 @@ use crate::io::schema::{
     metadata, taps_batch, wall,
 };
 use crate::run::checkpoint::{self, Checkpoint, Position};
-use crate::run::config::RunConfig;
+use crate::run::config::{RunConfig, split_recorded_version};
 use crate::sim::pack::{SettleOutcome, StaticCriterion, random_column, settle};
 use crate::sim::{Body, Engine, Wall};
 
@@ -101,29 +101,6 @@ fn part(dir: &Path, table: &str, tap: u32) -> PathBuf {
 /// Whether `dir` holds a complete run.
 pub fn is_complete(dir: &Path) -> bool {
     dir.join(TAPS_FILE).is_file()
-}
-
-/// A run configuration as text, split into the configuration proper and the `tapas_version` a run
-/// directory's run.toml records (None for a hand-written configuration).
-pub fn split_recorded_version(text: &str) -> (String, Option<String>) {
-    let mut version = None;
-    let body: Vec<&str> = text
-        .lines()
-        .filter(|l| match l.strip_prefix("tapas_version") {
-            Some(rest) => {
-                version = Some(
-                    rest.trim_start()
-                        .trim_start_matches('=')
-                        .trim()
-                        .trim_matches('"')
-                        .to_string(),
-                );
-                false
-            }
-            None => true,
-        })
-        .collect();
-    (body.join("\n"), version)
 }
 
 /// Reads the resolved configuration of a run directory.

@@ -1,4 +1,4 @@
-//! The cell: base, side walls and front/back walls moving as one rigid body (paper Sec. III A, DESIGN §1).
+//! The cell: base, side walls and front/back walls moving as one rigid body (paper Sec. III A, docs/model.md).
 //!
 //! The cell's vertical displacement is z_cell(t) = A sin(ω (t − t0)) during one period after the tap starts at
 //! t0, and 0 otherwise. Walls are planes; a wall's velocity is the cell's, (0, 0, ż_cell), so the side and

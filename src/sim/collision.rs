@@ -1,5 +1,5 @@
 //! Single collisions run through the engine at a given time step, averaged over where the first contact
-//! falls between two steps: the integrator's error on restitution and friction (DESIGN §1), the
+//! falls between two steps: the integrator's error on restitution and friction (docs/model.md), the
 //! collision-level side of the time-step lever in `tapas levers`.
 
 use nalgebra::Vector3;

@@ -2,9 +2,9 @@
 //!
 //! Gago, Maza & Pugnaloni, Phys. Rev. E 91, 032207 (2015), doi:10.1103/PhysRevE.91.032207, Sec. II, whose
 //! parameters are LAMMPS inputs (Silbert et al., Phys. Rev. E 64, 051302 (2001), the model of its Refs. 19–20).
-//! DESIGN §1 spells the law out; this file is that law and nothing else (no loops, no accumulation).
+//! docs/model.md spells the law out; this file is that law and nothing else (no loops, no accumulation).
 //!
-//! | code            | paper / DESIGN            | units                 |
+//! | code            | paper / docs/model.md     | units                 |
 //! |-----------------|---------------------------|-----------------------|
 //! | `normal`        | n, unit vector from j to i | –                    |
 //! | `overlap`       | δ = d − \|r_ij\|           | d                    |
@@ -277,7 +277,7 @@ pub fn pair_geometry(xi: &Vector3<f64>, xj: &Vector3<f64>, diameter: f64) -> Opt
 }
 
 /// Torque on a grain of radius `radius` from tangential force `ft` at the contact in direction −`normal`
-/// from its centre: τ = (−r n) × F_t (lever = radius, DESIGN §1). The same expression holds for j with its
+/// from its centre: τ = (−r n) × F_t (lever = radius, docs/model.md). The same expression holds for j with its
 /// own radius, since both the lever and the force flip.
 #[inline(always)]
 pub fn torque(radius: f64, normal: &Vector3<f64>, ft: &Vector3<f64>) -> Vector3<f64> {

@@ -1,13 +1,13 @@
-//! The discrete-element engine of the tapped quasi-2D cell (DESIGN §1, the paper's Sec. II).
+//! The discrete-element engine of the tapped quasi-2D cell (docs/model.md, the paper's Sec. II).
 
 pub mod cell;
 pub mod collision;
 pub mod contact;
 pub mod engine;
-pub mod flight;
 pub mod neighbor;
 pub mod order;
 pub mod pack;
+pub mod parabola;
 pub mod params;
 pub mod reference;
 pub mod simd;

@@ -1,5 +1,5 @@
 //! Initial conditions: random sequential addition of grains in a dilute column above the base, and the
-//! settling loop with the static criterion (DESIGN §1, "Static configuration").
+//! settling loop with the static criterion (docs/model.md, "Static criterion").
 
 use nalgebra::Vector3;
 use rand::{RngExt, SeedableRng};
@@ -184,20 +184,6 @@ impl Default for StaticCriterion {
 }
 
 impl StaticCriterion {
-    /// The settle of `pipelines/paper.toml`: the shortcuts `tapas levers` measured within error of the
-    /// reference (docs/speed-vs-error.md). Translational energy alone, threshold 1e-5, and the step 3.5e-4
-    /// once the landed bed's translational energy per grain is below 1e-2. (The campaign also turns on
-    /// ballistic flight, `Params::ballistic` and `ballistic_grains`, which are model settings.)
-    pub fn campaign() -> Self {
-        StaticCriterion {
-            include_rotation: false,
-            ke_threshold: 1e-5,
-            settle_dt: 3.5e-4,
-            settle_dt_below: 1e-2,
-            ..StaticCriterion::default()
-        }
-    }
-
     /// The sleep rule of `sleep_speed`, `sleep_steps`, `wake_force` (None when off).
     pub fn sleep_rule(&self) -> Option<SleepRule> {
         (self.sleep_speed > 0.0).then_some(SleepRule {
@@ -468,7 +454,7 @@ fn criterion_phases(
     })
 }
 
-/// A prepared pack (DESIGN §1, protocol): N grains poured at random into a dilute column (`seed`), then
+/// A prepared pack (docs/model.md, "Protocol"): N grains poured at random into a dilute column (`seed`), then
 /// settled with `criterion` (at most `cap` steps), cell at rest; one force-loop thread.
 pub fn settled_pack(
     params: &Params,

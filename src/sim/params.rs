@@ -1,4 +1,4 @@
-//! Model parameters of the tapped cell (DESIGN §1, the paper's Sec. II) and their validation.
+//! Model parameters of the tapped cell (docs/model.md, the paper's Sec. II) and their validation.
 //!
 //! Reduced units throughout: grain diameter d = 1, mass m = 1, gravity g = 1, time sqrt(d/g).
 
@@ -28,7 +28,7 @@ impl Model {
 }
 
 /// Physical parameters of grains, contacts and cell. Defaults are the paper's (Sec. II) read as LAMMPS
-/// `gran/hooke/history` inputs, as in DESIGN §1.
+/// `gran/hooke/history` inputs, as in docs/model.md.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Params {
@@ -76,7 +76,7 @@ pub struct Params {
 
 /// Grain diameter (the unit of length).
 pub const DIAMETER: f64 = 1.0;
-/// Grain radius: the lever arm of contact forces (LAMMPS convention, DESIGN §1).
+/// Grain radius: the lever arm of contact forces (LAMMPS convention, docs/model.md).
 pub const RADIUS: f64 = 0.5 * DIAMETER;
 /// Grain mass (the unit of mass).
 pub const MASS: f64 = 1.0;
@@ -108,7 +108,7 @@ impl Default for Params {
 
 impl Params {
     /// Duration of a binary collision of the undamped-at-start linear spring–dashpot,
-    /// t_c = π / sqrt(k_n/m_eff − γ_n²/4) (DESIGN §1), for effective mass `m_eff`.
+    /// t_c = π / sqrt(k_n/m_eff − γ_n²/4) (docs/model.md), for effective mass `m_eff`.
     /// Returns infinity when the contact is overdamped.
     pub fn collision_time(&self, m_eff: f64) -> f64 {
         let w2 = self.kn / m_eff - 0.25 * self.gamma_n * self.gamma_n;
@@ -210,7 +210,7 @@ mod tests {
     #[test]
     fn paper_restitution_and_contact_time() {
         let p = Params::default();
-        // DESIGN §1: e_n(pair) = 0.586, t_c = 7.1e-3; e_n(wall) = 0.464.
+        // README, "The model": e_n(pair) = 0.586, t_c = 7.1e-3; e_n(wall) = 0.464.
         assert!(
             (p.restitution(0.5) - 0.586).abs() < 5e-4,
             "{}",

@@ -1,5 +1,5 @@
 //! The per-run analysis stages as table-to-table functions (surface, layer, voronoi, stress, observables;
-//! DESIGN §2, the paper's Sec. III C–D) and the thin wrappers that read a run directory's Parquet files,
+//! docs/analysis.md, the paper's Sec. III C–D) and the thin wrappers that read a run directory's Parquet files,
 //! call them, and write the stage's own file next to the inputs (atomically, with its parameters and inputs
 //! in the metadata).
 //!

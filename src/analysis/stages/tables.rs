@@ -1,4 +1,4 @@
-//! The surface, layer, voronoi and stress stages as table-to-table functions (DESIGN §2).
+//! The surface, layer, voronoi and stress stages as table-to-table functions (docs/analysis.md).
 
 use std::collections::HashMap;
 

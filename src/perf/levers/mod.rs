@@ -1,6 +1,6 @@
 //! `tapas levers`: speed against error of the settings that set a tap's cost — the static criterion and
 //! its threshold, the opt-in settle drag, the time step, the neighbour-list skin and the model — each
-//! against the reference setting (DESIGN §1: dt 1e-4, KE 1e-6 translational + rotational, no drag).
+//! against the reference setting (docs/model.md: dt 1e-4, KE 1e-6 translational + rotational, no drag).
 //!
 //! Settle levers are measured **paired**: every tap of one reference chain is stopped after its cycle, and
 //! each settle variant continues from that same state; the chain goes on with the reference. The change of
@@ -22,7 +22,7 @@ pub use measure::{Measured, Sample, SeedRun, measure};
 pub use observe::{LayerObservables, layer_observables, stress_contact};
 pub use report::report;
 pub use settings::{
-    ChainVariant, LeversParams, SettleVariant, default_chains, default_settles, paper_settle_model,
-    predicted_at, predicted_at_2e4,
+    ChainVariant, LeversParams, SettleVariant, default_chains, default_settles, predicted_at,
+    predicted_at_2e4,
 };
 pub use stats::{mean_se_autocorrelated, mean_se_indep, pooled};

@@ -2,18 +2,9 @@
 //! paired and the chain variants measured as separate chains, with their default lists.
 
 use crate::analysis::layer::LayerParams;
+use crate::run::preset::SettlePreset;
 use crate::sim::pack::StaticCriterion;
 use crate::sim::{Model, Params};
-
-/// `params` with the model switches of the `pipelines/paper.toml` settle: ballistic flight of the cell and
-/// of each grain without neighbours (its criterion is `StaticCriterion::campaign()`).
-pub fn paper_settle_model(params: Params) -> Params {
-    Params {
-        ballistic: true,
-        ballistic_grains: true,
-        ..params
-    }
-}
 
 /// `params` with predicted velocities at δt 2e-4, the step that halves the cycle, flight and landing.
 pub fn predicted_at_2e4(params: Params) -> Params {
@@ -93,7 +84,7 @@ impl LeversParams {
 /// ballistic flight (whole cell, and per grain), translational only with ballistic flight (with threshold
 /// 1e-6 and 1e-5), sleeping grains (three rules, and on top of the `paper.toml` settle), a coarse settle
 /// step (two steps, three thresholds, on top of the earlier `paper.toml` settle, and that settle as it is
-/// now, `StaticCriterion::campaign()`), a force-balance criterion (two tolerances), and the drag.
+/// now, `SettlePreset::quick().criterion`), a force-balance criterion (two tolerances), and the drag.
 pub fn default_settles() -> Vec<SettleVariant> {
     let r = StaticCriterion::default();
     let variant =
@@ -190,7 +181,7 @@ pub fn default_settles() -> Vec<SettleVariant> {
         ),
         per_grain(
             "translational only, KE 1e-5 + ballistic per grain + settle dt 3.5e-4 below KE 1e-2 (paper.toml)",
-            StaticCriterion::campaign(),
+            SettlePreset::quick().criterion,
         ),
         mk(
             "drag 5 below KE 1e-3",
@@ -217,8 +208,8 @@ pub fn default_chains() -> Vec<ChainVariant> {
     };
     let paper = ChainVariant {
         name: "paper.toml settle".into(),
-        params: paper_settle_model(p.clone()),
-        criterion: StaticCriterion::campaign(),
+        params: SettlePreset::quick().model(p.clone()),
+        criterion: SettlePreset::quick().criterion,
     };
     vec![
         mk(

@@ -1,7 +1,7 @@
 //! Figs. 3 and 4: φ and −Tr Σ against Γ, for all systems and then per h and per L.
 
+use super::labels::{GAMMA, MINUS_TR_SIGMA, PHI};
 use super::systems::{Systems, fmt_dim, itself, letter, neg, pt_at, same};
-use super::{GAMMA, MINUS_TR_SIGMA, PHI};
 use crate::ensemble::rows::EnsembleRow;
 use crate::plot::render::{Grid, Panel, Pt};
 

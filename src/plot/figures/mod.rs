@@ -7,33 +7,28 @@
 use std::path::{Path, PathBuf};
 
 use super::data::ConfigPicture;
-use super::paper;
 use super::picture::Picture;
 use super::render::{Grid, write_svg_png};
 use crate::ensemble::rows::EnsembleRow;
 use crate::error::{Error, Result};
 
 mod against_gamma;
-mod systems;
+mod epsilon;
+mod fluctuations;
+pub(crate) mod labels;
+pub(crate) mod systems;
 #[cfg(test)]
 mod tests;
 
 pub use super::render::register_fonts;
 use against_gamma::{fig3, fig4};
-pub(crate) use systems::{Systems, fmt_dim, itself, letter, neg, pt, pt_at, same};
-
-/// Axis descriptions, in reduced units (d, m, g).
-pub(crate) const GAMMA: &str = "Γ";
-pub(crate) const PHI: &str = "φ";
-pub(crate) const MINUS_TR_SIGMA: &str = "−Tr Σ (m g d)";
-pub(crate) const DPHI: &str = "Δφ";
-pub(crate) const DPHI_NA: &str = "Δφ √N_a";
-pub(crate) const DTR: &str = "ΔTr Σ (m g d)";
-pub(crate) const DTR_NA: &str = "ΔTr Σ √N_a (m g d)";
-pub(crate) const EPS_MEASURED: &str = "measured ε = h_max/h_0";
-/// ε of Eq. 2 with h₀ = h, as the paper reads it.
-#[cfg(test)]
-const EPS_EQ2: &str = "ε = 1 + (Aω)²/(2gh)";
+use epsilon::fig8_default_width;
+use epsilon::{eps_readings, fig8};
+use fluctuations::{fig5, fig6, fig7};
+use labels::layer_title;
+pub(crate) use labels::{MINUS_TR_SIGMA, PHI};
+use systems::Systems;
+pub(crate) use systems::fmt_dim;
 
 /// The layers the figures are drawn from, and the width of Fig. 8.
 #[derive(Debug, Clone, Copy)]
@@ -86,24 +81,24 @@ pub(crate) fn grids(
     let systems = Systems::new(means.iter().chain(fluct));
     let width = layers
         .fig8_width
-        .or_else(|| paper::fig8_default_width(means))
+        .or_else(|| fig8_default_width(means))
         .or_else(|| systems.distinct(|s| s.0).last().copied())
         .unwrap_or(f64::NAN);
     [
-        ("fig1_systems", paper::fig1(&systems, means)),
+        ("fig1_systems", systems::fig1(&systems, means)),
         (
             "fig3_phi_gamma",
-            fig3(&systems, means).titled(paper::layer_title("Fig. 3", layers.means)),
+            fig3(&systems, means).titled(layer_title("Fig. 3", layers.means)),
         ),
         (
             "fig4_tr_gamma",
-            fig4(&systems, means).titled(paper::layer_title("Fig. 4", layers.means)),
+            fig4(&systems, means).titled(layer_title("Fig. 4", layers.means)),
         ),
-        ("fig5_fluctuations", paper::fig5(&systems, fluct, layers.fluct)),
-        ("fig6_tr_phi", paper::fig6(&systems, fluct, layers.fluct)),
-        ("fig7_phase", paper::fig7(&systems, fluct, layers.fluct)),
-        ("fig8_epsilon", paper::fig8(&systems, means, width, layers.means)),
-        ("fig8_epsilon_readings", paper::eps_readings(&systems, means)),
+        ("fig5_fluctuations", fig5(&systems, fluct, layers.fluct)),
+        ("fig6_tr_phi", fig6(&systems, fluct, layers.fluct)),
+        ("fig7_phase", fig7(&systems, fluct, layers.fluct)),
+        ("fig8_epsilon", fig8(&systems, means, width, layers.means)),
+        ("fig8_epsilon_readings", eps_readings(&systems, means)),
     ]
     .into()
 }

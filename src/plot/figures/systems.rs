@@ -1,8 +1,8 @@
 //! The data behind every figure: the distinct systems (L, h) with their fixed styles and series, and
-//! the points, labels and panel letters made from ensemble statistics.
+//! the points, labels and panel letters made from ensemble statistics; and Fig. 1, the systems themselves.
 
 use crate::ensemble::rows::{EnsembleRow, Stat};
-use crate::plot::render::{Pt, Series, SeriesStyle, style_for};
+use crate::plot::render::{Grid, Panel, Pt, Series, SeriesStyle, style_for};
 
 /// Whether two system dimensions are the same (they come from a table, possibly recomputed as N / L).
 pub(crate) fn same(a: f64, b: f64) -> bool {
@@ -138,4 +138,39 @@ pub(crate) fn letter(i: usize) -> String {
         Some(i) => format!("({})", (b'a' + i) as char),
         None => format!("({})", i + 1),
     }
+}
+
+/// Fig. 1: the systems — nominal height h against width L, one marker per system, N in the legend.
+pub(crate) fn fig1(sys: &Systems, rows: &[EnsembleRow]) -> Grid {
+    let series = sys
+        .list
+        .iter()
+        .enumerate()
+        .filter_map(|(i, &(w, h))| {
+            let n = rows
+                .iter()
+                .find(|r| same(r.width, w) && same(r.height, h))?
+                .n_grains;
+            Some(Series {
+                style: sys.style(i),
+                label: format!("L = {}, h = {}: N = {n}", fmt_dim(w), fmt_dim(h)),
+                points: vec![Pt {
+                    x: w,
+                    y: h,
+                    xerr: 0.0,
+                    yerr: 0.0,
+                    hollow: false,
+                }],
+            })
+        })
+        .collect();
+    Grid::with_cols(
+        vec![Panel {
+            title: "Fig. 1 — the systems: width L, nominal height h = int(N/L)".into(),
+            x_label: "L (d)".into(),
+            y_label: "h (d)".into(),
+            series,
+        }],
+        1,
+    )
 }

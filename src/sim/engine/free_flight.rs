@@ -1,11 +1,11 @@
 //! Free flight: single grains on their exact parabola between list builds (`Params::ballistic_grains`)
 //! and the whole-cell jump over contact-free stretches (`Params::ballistic`; the kinematics in
-//! `sim::flight`).
+//! `sim::parabola`).
 
 use nalgebra::Vector3;
 
 use super::Engine;
-use crate::sim::flight;
+use crate::sim::parabola;
 use crate::sim::params::{DIAMETER, MASS, Model, RADIUS};
 
 /// A grain on its own parabola (`Params::ballistic_grains`): free while the step counter is below `until`,
@@ -110,11 +110,16 @@ impl Engine {
             } else {
                 half_skin / speed
             };
-            t = t.min(flight::linear_exit_time(k.x.x, v.x, RADIUS, c.width - RADIUS));
+            t = t.min(parabola::linear_exit_time(k.x.x, v.x, RADIUS, c.width - RADIUS));
             if c.has_front_back {
-                t = t.min(flight::linear_exit_time(k.x.y, v.y, RADIUS, c.thickness - RADIUS));
+                t = t.min(parabola::linear_exit_time(
+                    k.x.y,
+                    v.y,
+                    RADIUS,
+                    c.thickness - RADIUS,
+                ));
             }
-            t = t.min(flight::fall_time(k.x.z, v.z, g, RADIUS));
+            t = t.min(parabola::fall_time(k.x.z, v.z, g, RADIUS));
             // As the whole-cell jump: 0.999 of the time, less one step.
             let steps = (0.999 * t / dt).floor() - 1.0;
             // Also skips a NaN time (a grain at rest with no gravity).
@@ -165,16 +170,16 @@ impl Engine {
         let g = self.params.gravity;
         let mut t = f64::INFINITY;
         for k in &self.kin {
-            t = t.min(flight::linear_exit_time(k.x.x, k.v.x, RADIUS, c.width - RADIUS));
+            t = t.min(parabola::linear_exit_time(k.x.x, k.v.x, RADIUS, c.width - RADIUS));
             if c.has_front_back {
-                t = t.min(flight::linear_exit_time(
+                t = t.min(parabola::linear_exit_time(
                     k.x.y,
                     k.v.y,
                     RADIUS,
                     c.thickness - RADIUS,
                 ));
             }
-            t = t.min(flight::fall_time(k.x.z, k.v.z, g, RADIUS));
+            t = t.min(parabola::fall_time(k.x.z, k.v.z, g, RADIUS));
         }
         // All pairs: in flight the list covers only d + skin, and grains cross that in a few steps.
         for (i, a) in self.kin.iter().enumerate() {
@@ -182,7 +187,7 @@ impl Engine {
                 return 0;
             }
             for b in &self.kin[i + 1..] {
-                t = t.min(flight::pair_contact_time(&(b.x - a.x), &(b.v - a.v), DIAMETER));
+                t = t.min(parabola::pair_contact_time(&(b.x - a.x), &(b.v - a.v), DIAMETER));
             }
         }
         let steps = (0.999 * t / dt).floor() - 1.0;

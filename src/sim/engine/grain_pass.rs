@@ -4,7 +4,7 @@
 use nalgebra::Vector3;
 
 use super::free_flight::FreeSlot;
-use super::step::StepConsts;
+use super::state::StepInputs;
 use super::{Kinematics, Loads, SleepSlot, WallSlots};
 use crate::sim::cell::Wall;
 use crate::sim::contact::ContactInput;
@@ -24,7 +24,7 @@ with_avx2! {
         free: &[FreeSlot],
         nl: &NeighborList,
         external: &[Vector3<f64>],
-        c: &StepConsts,
+        c: &StepInputs,
         kick: bool,
     ) -> (f64, bool)
 }
@@ -40,7 +40,7 @@ fn grain_kernel_body<const WITH_OPTIONS: bool>(
     free: &[FreeSlot],
     nl: &NeighborList,
     external: &[Vector3<f64>],
-    c: &StepConsts,
+    c: &StepInputs,
     kick: bool,
 ) -> (f64, bool) {
     let mut max_overlap = 0.0f64;
@@ -146,7 +146,7 @@ fn wall_contact(
     w: Wall,
     g: &Kinematics,
     ws: &mut WallSlots,
-    c: &StepConsts,
+    c: &StepInputs,
     acc: &mut (Vector3<f64>, Vector3<f64>, f64),
 ) {
     let s = w as usize;

@@ -35,9 +35,10 @@ mod diagnostics;
 mod drift;
 mod free_flight;
 mod grain_pass;
-pub(in crate::sim) mod pairs;
+mod pair_lanes;
+mod pairs;
 mod state;
-pub(in crate::sim) mod step;
+mod step;
 
 pub use state::{
     Body, ContactRecord, Kinematics, KineticEnergy, Loads, SleepRule, SleepSlot, Snapshot, WallSlots,

@@ -1,13 +1,14 @@
 //! Pair forces: the distance test over the listed pairs, then the contact law on the touching pairs
-//! `LANES` at a time (portable lanes, or the AVX2 kernel of `sim::simd`), the same bits as one at a time.
+//! `LANES` at a time (`pair_lanes`: portable lanes, or the AVX2 kernel), the same bits as one at a time.
 
-pub(in crate::sim) use super::step::StepConsts;
+use super::pair_lanes::contact_lanes;
+#[cfg(target_arch = "x86_64")]
+use super::pair_lanes::contact_lanes_avx2;
+use super::state::StepInputs;
 use super::{Kinematics, SleepSlot};
 use crate::sim::neighbor::PairSlot;
-use crate::sim::params::{DIAMETER, MASS};
-#[cfg(target_arch = "x86_64")]
-use crate::sim::simd::avx2::contact_lanes_avx2;
-use crate::sim::simd::lanes::{LANES, Real, V3};
+use crate::sim::params::DIAMETER;
+use crate::sim::simd::lanes::LANES;
 use crate::sim::simd::{avx2, with_avx2};
 
 pub(super) const PAIR_CHUNK: usize = 512;
@@ -17,7 +18,7 @@ pub(super) fn pair_kernel(
     pairs: &mut [PairSlot],
     kin: &[Kinematics],
     sl: &[SleepSlot],
-    c: &StepConsts,
+    c: &StepInputs,
 ) -> f64 {
     // Pairs of sleeping grains are skipped only by a build of its own, so the plain loop stays as it was.
     if c.sleep.is_some() && c.skip_sleeping {
@@ -32,7 +33,7 @@ with_avx2! {
         pairs: &mut [PairSlot],
         kin: &[Kinematics],
         sl: &[SleepSlot],
-        c: &StepConsts,
+        c: &StepInputs,
         use_avx2: bool,
     ) -> f64
 }
@@ -47,7 +48,7 @@ fn pair_kernel_body<const SKIP_SLEEPING: bool>(
     pairs: &mut [PairSlot],
     kin: &[Kinematics],
     sl: &[SleepSlot],
-    c: &StepConsts,
+    c: &StepInputs,
     use_avx2: bool,
 ) -> f64 {
     let mut max_overlap = 0.0f64;
@@ -82,66 +83,18 @@ fn pair_kernel_body<const SKIP_SLEEPING: bool>(
     max_overlap
 }
 
-/// The law of a pair from d = x_i − x_j, v_i − v_j, ω_i + ω_j and the history ξ (updated): the force,
-/// its tangential part and the torque on i, and the overlap; as `pair_geometry` and `ContactLaw::force`
-/// compute them, for one pair or several in lanes.
-#[inline(always)]
-pub(in crate::sim) fn pair_law<R: Real>(
-    d: V3<R>,
-    rel: V3<R>,
-    omega_sum: V3<R>,
-    hist: &mut V3<R>,
-    c: &StepConsts,
-) -> (V3<R>, V3<R>, V3<R>, R) {
-    // As `pair_geometry`: n = d (1/r), δ = d − r.
-    let r = d.norm_squared().sqrt();
-    let n = d * (R::splat(1.0) / r);
-    let overlap = R::splat(DIAMETER) - r;
-    let m_eff = R::splat(0.5 * MASS);
-    let (fn_vec, ft, tq) =
-        c.law
-            .hooke_history(n, overlap, rel, omega_sum, m_eff, hist, c.dt, c.update_history);
-    (fn_vec + ft, ft, tq, overlap)
-}
-
-/// The contact law for up to `LANES` touching pairs `group` (indices into `block`) side by side; a short
-/// group repeats its first pair in the spare lanes, whose results are dropped. Returns the largest overlap.
-#[inline(always)]
-fn contact_lanes(block: &mut [PairSlot], group: &[u32], kin: &[Kinematics], c: &StepConsts) -> f64 {
-    let (mut d, mut rel, mut omega_sum, mut hist) = (V3::zeros(), V3::zeros(), V3::zeros(), V3::zeros());
-    for l in 0..LANES {
-        let p = &block[group[if l < group.len() { l } else { 0 }] as usize];
-        let (a, b) = (&kin[p.i as usize], &kin[p.j as usize]);
-        d.set_lane(l, &(a.x - b.x));
-        rel.set_lane(l, &(a.v - b.v));
-        omega_sum.set_lane(l, &(a.omega + b.omega));
-        hist.set_lane(l, &p.history);
-    }
-    let (force, ft, tq, overlap) = pair_law(d, rel, omega_sum, &mut hist, c);
-    let mut max_overlap = 0.0f64;
-    for (l, &k) in group.iter().enumerate() {
-        let p = &mut block[k as usize];
-        p.history = hist.lane(l);
-        p.force = force.lane(l);
-        p.tangential = ft.lane(l);
-        p.torque = tq.lane(l);
-        p.overlap = overlap.0[l];
-        max_overlap = max_overlap.max(overlap.0[l]);
-    }
-    max_overlap
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::sim::contact::{ContactInput, pair_geometry, torque};
     use crate::sim::engine::Engine;
     use crate::sim::pack::{DEFAULT_AREA_FRACTION, random_column};
+    use crate::sim::params::MASS;
     use crate::sim::params::{Params, RADIUS};
     use nalgebra::Vector3;
 
     /// The one-at-a-time evaluation the lane kernel replaces: `pair_geometry`, `ContactLaw::force`, `torque`.
-    fn scalar_pairs(pairs: &mut [PairSlot], kin: &[Kinematics], c: &StepConsts) {
+    fn scalar_pairs(pairs: &mut [PairSlot], kin: &[Kinematics], c: &StepInputs) {
         for p in pairs {
             let (a, b) = (&kin[p.i as usize], &kin[p.j as usize]);
             let Some((normal, overlap)) = pair_geometry(&a.x, &b.x, DIAMETER) else {
@@ -193,7 +146,7 @@ mod tests {
         e.run(300).unwrap();
         let kin = e.kin.clone();
         for update_history in [true, false] {
-            let c = e.consts(update_history);
+            let c = e.step_inputs(update_history);
             let mut expected = e.nlist.pairs.clone();
             scalar_pairs(&mut expected, &kin, &c);
             let touching = expected.iter().filter(|p| p.overlap > 0.0).count();

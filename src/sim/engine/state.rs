@@ -3,7 +3,8 @@
 
 use nalgebra::Vector3;
 
-use crate::sim::cell::{Drive, N_WALLS, Wall};
+use crate::sim::cell::{Cell, Drive, N_WALLS, Wall};
+use crate::sim::contact::ContactLaw;
 use crate::sim::neighbor::PairSlot;
 
 /// Position, velocity and angular velocity of one grain (`repr(C)`: the AVX2 gather of the pair kernel
@@ -125,4 +126,30 @@ pub struct Snapshot {
     pub reference: Vec<Vector3<f64>>,
     /// List builds so far.
     pub builds: u64,
+}
+
+/// What the force kernels read during one step — the law, the cell and where it is now, the step, the
+/// rules in force — copied out of the engine so the kernels borrow nothing mutable from it.
+#[derive(Clone, Copy)]
+pub(in crate::sim) struct StepInputs {
+    pub(in crate::sim) law: ContactLaw,
+    pub(in crate::sim) cell: Cell,
+    pub(in crate::sim) dt: f64,
+    pub(in crate::sim) gravity: f64,
+    pub(in crate::sim) planar: bool,
+    pub(in crate::sim) update_history: bool,
+    pub(in crate::sim) z_cell: f64,
+    pub(in crate::sim) v_cell: f64,
+    pub(in crate::sim) damping: f64,
+    /// The sleep rule in force this step (only with the cell at rest).
+    pub(in crate::sim) sleep: Option<SleepRule>,
+    /// Some grain is in free flight (skipped by the grain pass).
+    pub(in crate::sim) any_free: bool,
+    /// `Params::predicted_velocity`: the velocities are the predicted ones, and the closing kick adds
+    /// (δt/2)(a_{n+1} − a_n).
+    pub(in crate::sim) predict: bool,
+    /// Pairs of two sleeping grains keep their forces, and sleeping grains without an awake neighbour
+    /// their loads (false when every force must be evaluated: after a list build, or after grains fell
+    /// asleep, whose last forces still hold the damping of their last motion).
+    pub(in crate::sim) skip_sleeping: bool,
 }

@@ -8,40 +8,14 @@ use super::drift::{DriftConsts, drift_kernel};
 use super::free_flight::MIN_JUMP;
 use super::grain_pass::grain_kernel;
 use super::pairs::{PAIR_CHUNK, pair_kernel};
+use super::state::StepInputs;
 use super::{Engine, SleepRule};
 use crate::error::Result;
-use crate::sim::cell::Cell;
-use crate::sim::contact::ContactLaw;
 use crate::sim::params::{Model, RADIUS};
 
 /// Steps between decisions to put quiet grains to sleep (each decision re-derives the active set).
 pub(super) const SLEEP_EVERY: u64 = 50;
 pub(super) const GRAIN_CHUNK: usize = 256;
-
-/// Constants the kernels need, copied out of the engine so the kernels borrow nothing mutable from it.
-#[derive(Clone, Copy)]
-pub(in crate::sim) struct StepConsts {
-    pub(in crate::sim) law: ContactLaw,
-    pub(in crate::sim) cell: Cell,
-    pub(in crate::sim) dt: f64,
-    pub(in crate::sim) gravity: f64,
-    pub(in crate::sim) planar: bool,
-    pub(in crate::sim) update_history: bool,
-    pub(in crate::sim) z_cell: f64,
-    pub(in crate::sim) v_cell: f64,
-    pub(in crate::sim) damping: f64,
-    /// The sleep rule in force this step (only with the cell at rest).
-    pub(in crate::sim) sleep: Option<SleepRule>,
-    /// Some grain is in free flight (skipped by the grain pass).
-    pub(in crate::sim) any_free: bool,
-    /// `Params::predicted_velocity`: the velocities are the predicted ones, and the closing kick adds
-    /// (δt/2)(a_{n+1} − a_n).
-    pub(in crate::sim) predict: bool,
-    /// Pairs of two sleeping grains keep their forces, and sleeping grains without an awake neighbour
-    /// their loads (false when every force must be evaluated: after a list build, or after grains fell
-    /// asleep, whose last forces still hold the damping of their last motion).
-    pub(in crate::sim) skip_sleeping: bool,
-}
 
 impl Engine {
     /// Forces the neighbour list to be rebuilt now (e.g. at a static configuration, so that a run restored
@@ -59,8 +33,8 @@ impl Engine {
         self.all_pairs = true;
     }
 
-    pub(super) fn consts(&self, update_history: bool) -> StepConsts {
-        StepConsts {
+    pub(super) fn step_inputs(&self, update_history: bool) -> StepInputs {
+        StepInputs {
             law: self.law,
             cell: self.cell,
             dt: self.params.dt,
@@ -80,10 +54,10 @@ impl Engine {
     /// Evaluates all forces and torques at the current state (no kick). Returns the largest overlap.
     /// `update_history = false` leaves the tangential histories as they are (set-up of a run).
     pub fn compute_forces(&mut self, update_history: bool) -> f64 {
-        let c = StepConsts {
+        let c = StepInputs {
             sleep: None,
             skip_sleeping: false,
-            ..self.consts(update_history)
+            ..self.step_inputs(update_history)
         };
         let a = self.pair_forces(&c);
         let (b, _) = self.grain_pass(&c, false);
@@ -91,7 +65,7 @@ impl Engine {
         a.max(b)
     }
 
-    fn pair_forces(&mut self, c: &StepConsts) -> f64 {
+    fn pair_forces(&mut self, c: &StepInputs) -> f64 {
         let kin = &self.kin;
         let sl = &self.sleepers;
         let pairs = &mut self.nlist.pairs;
@@ -108,7 +82,7 @@ impl Engine {
 
     /// Walls, sum of pair forces, gravity; then the closing half-kick if `kick`. Returns the largest
     /// overlap and whether a sleeping grain woke.
-    fn grain_pass(&mut self, c: &StepConsts, kick: bool) -> (f64, bool) {
+    fn grain_pass(&mut self, c: &StepInputs, kick: bool) -> (f64, bool) {
         let nl = &self.nlist;
         let ext = &self.external;
         let (kin, loads, walls) = (&mut self.kin, &mut self.loads, &mut self.walls);
@@ -238,7 +212,7 @@ impl Engine {
             self.build_list();
             self.free_grains(true);
         }
-        let c = self.consts(true);
+        let c = self.step_inputs(true);
         if let Some(rule) = &c.sleep {
             if rebuilt {
                 // Pair indices changed: the active set is re-derived from the new list.

@@ -1,11 +1,8 @@
-//! SIMD in one place: the lane types of the contact law (`lanes`), the AVX2 pair kernel (`avx2`) and the
-//! macro that builds each engine kernel twice, as it is and compiled with AVX2, chosen at run time.
+//! SIMD lanes: the lane types of the contact law (`lanes`), the macro that builds each engine kernel twice,
+//! as it is and compiled with AVX2, chosen at run time, and the AVX2 check. The kernels themselves live in
+//! `sim::engine`.
 
-pub mod avx2;
 pub mod lanes;
-
-use crate::sim::engine::Kinematics;
-use crate::sim::neighbor::PairSlot;
 
 /// Builds, around the `#[inline(always)]` kernel `$body`, the function `$name` that runs it compiled with
 /// AVX2 (`$avx2`, chosen at run time; the check is cached) or as it is. Rust never fuses a multiply and an
@@ -33,16 +30,6 @@ macro_rules! with_avx2 {
     };
 }
 pub(crate) use with_avx2;
-
-// The 4-wide loads and stores of the AVX2 pair law rely on these layouts (both `repr(C)`).
-const _: () = {
-    use std::mem::{offset_of, size_of};
-    assert!(offset_of!(Kinematics, v) == 24 && offset_of!(Kinematics, omega) == 48);
-    assert!(size_of::<Kinematics>() == 72);
-    assert!(offset_of!(PairSlot, history) == 8 && offset_of!(PairSlot, force) == 32);
-    assert!(offset_of!(PairSlot, tangential) == 56 && offset_of!(PairSlot, torque) == 80);
-    assert!(offset_of!(PairSlot, overlap) == 104);
-};
 
 /// Whether the CPU has AVX2 (the check is cached by the standard library).
 #[inline(always)]

@@ -7,6 +7,8 @@ use plotters::prelude::*;
 
 use super::{png_size, tmp_dir};
 use crate::ensemble::rows::Stat;
+use crate::plot::figures::labels::*;
+use crate::plot::figures::systems::*;
 use crate::plot::figures::*;
 use crate::plot::render::{
     AXIS_PX, Drawing, GRID_PANEL, MARGIN, PALETTE, Pt, TICK_PX, X_LABEL_AREA, render_rgb,
@@ -111,7 +113,7 @@ fn axis_label(name: &str) -> &'static str {
         "fig4_tr_gamma" => MINUS_TR_SIGMA,
         "fig5_fluctuations" => DPHI_NA,
         "fig6_tr_phi" | "fig7_phase" => PHI,
-        "fig8_epsilon" => EPS_EQ2,
+        "fig8_epsilon" => EPS_EQ2_H,
         "fig1_systems" => "h (d)",
         "fig8_epsilon_readings" => EPS_MEASURED,
         _ => unreachable!(),
@@ -276,7 +278,7 @@ fn ensemble_figures_write_every_file_with_labels_and_sizes() {
     assert!(svg("fig5_fluctuations").contains(DPHI_NA));
     assert!(svg("fig7_phase").contains(DTR_NA));
     let fig8 = svg("fig8_epsilon");
-    assert!(fig8.contains(EPS_EQ2) && fig8.contains(EPS_MEASURED) && fig8.contains(GAMMA));
+    assert!(fig8.contains(EPS_EQ2_H) && fig8.contains(EPS_MEASURED) && fig8.contains(GAMMA));
     // −Tr Σ is plotted: tick labels are positive (Tr Σ ∈ [−23.5, −9.5] here), none negative.
     let fig6 = svg("fig6_tr_phi");
     let ticks: Vec<f64> = svg_texts(&fig6).iter().filter_map(|t| t.parse().ok()).collect();

@@ -1,10 +1,78 @@
-//! The contact law of four pairs at once with AVX2 loads, transposes and stores (x86-64 only).
-#![cfg(target_arch = "x86_64")]
+//! The contact law of up to `LANES` touching pairs side by side: the pair law on lanes, fed by portable
+//! gathers (`contact_lanes`) or by AVX2 loads and transposes (`contact_lanes_avx2`, x86-64), the same bits
+//! either way and the same as one pair at a time.
 
-use super::lanes::{Avx4, LANES, V3};
-use crate::sim::engine::Kinematics;
-use crate::sim::engine::pairs::{StepConsts, pair_law};
+use super::Kinematics;
+use super::state::StepInputs;
 use crate::sim::neighbor::PairSlot;
+use crate::sim::params::{DIAMETER, MASS};
+#[cfg(target_arch = "x86_64")]
+use crate::sim::simd::lanes::Avx4;
+use crate::sim::simd::lanes::{LANES, Real, V3};
+
+// The 4-wide loads and stores of `contact_lanes_avx2` rely on these layouts (both `repr(C)`).
+const _: () = {
+    use std::mem::{offset_of, size_of};
+    assert!(offset_of!(Kinematics, v) == 24 && offset_of!(Kinematics, omega) == 48);
+    assert!(size_of::<Kinematics>() == 72);
+    assert!(offset_of!(PairSlot, history) == 8 && offset_of!(PairSlot, force) == 32);
+    assert!(offset_of!(PairSlot, tangential) == 56 && offset_of!(PairSlot, torque) == 80);
+    assert!(offset_of!(PairSlot, overlap) == 104);
+};
+
+/// The law of a pair from d = x_i − x_j, v_i − v_j, ω_i + ω_j and the history ξ (updated): the force,
+/// its tangential part and the torque on i, and the overlap; as `pair_geometry` and `ContactLaw::force`
+/// compute them, for one pair or several in lanes.
+#[inline(always)]
+pub(super) fn pair_law<R: Real>(
+    d: V3<R>,
+    rel: V3<R>,
+    omega_sum: V3<R>,
+    hist: &mut V3<R>,
+    c: &StepInputs,
+) -> (V3<R>, V3<R>, V3<R>, R) {
+    // As `pair_geometry`: n = d (1/r), δ = d − r.
+    let r = d.norm_squared().sqrt();
+    let n = d * (R::splat(1.0) / r);
+    let overlap = R::splat(DIAMETER) - r;
+    let m_eff = R::splat(0.5 * MASS);
+    let (fn_vec, ft, tq) =
+        c.law
+            .hooke_history(n, overlap, rel, omega_sum, m_eff, hist, c.dt, c.update_history);
+    (fn_vec + ft, ft, tq, overlap)
+}
+
+/// The contact law for up to `LANES` touching pairs `group` (indices into `block`) side by side; a short
+/// group repeats its first pair in the spare lanes, whose results are dropped. Returns the largest overlap.
+#[inline(always)]
+pub(super) fn contact_lanes(
+    block: &mut [PairSlot],
+    group: &[u32],
+    kin: &[Kinematics],
+    c: &StepInputs,
+) -> f64 {
+    let (mut d, mut rel, mut omega_sum, mut hist) = (V3::zeros(), V3::zeros(), V3::zeros(), V3::zeros());
+    for l in 0..LANES {
+        let p = &block[group[if l < group.len() { l } else { 0 }] as usize];
+        let (a, b) = (&kin[p.i as usize], &kin[p.j as usize]);
+        d.set_lane(l, &(a.x - b.x));
+        rel.set_lane(l, &(a.v - b.v));
+        omega_sum.set_lane(l, &(a.omega + b.omega));
+        hist.set_lane(l, &p.history);
+    }
+    let (force, ft, tq, overlap) = pair_law(d, rel, omega_sum, &mut hist, c);
+    let mut max_overlap = 0.0f64;
+    for (l, &k) in group.iter().enumerate() {
+        let p = &mut block[k as usize];
+        p.history = hist.lane(l);
+        p.force = force.lane(l);
+        p.tangential = ft.lane(l);
+        p.torque = tq.lane(l);
+        p.overlap = overlap.0[l];
+        max_overlap = max_overlap.max(overlap.0[l]);
+    }
+    max_overlap
+}
 
 /// `contact_lanes` with AVX2: each 3-vector is one 4-wide load (the next field's first component rides
 /// along in the fourth lane and is dropped), the differences and sums are taken 4 components at a time, a
@@ -17,11 +85,11 @@ use crate::sim::neighbor::PairSlot;
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-pub(in crate::sim) unsafe fn contact_lanes_avx2(
+pub(super) unsafe fn contact_lanes_avx2(
     block: &mut [PairSlot],
     group: &[u32],
     kin: &[Kinematics],
-    c: &StepConsts,
+    c: &StepInputs,
 ) -> f64 {
     use std::arch::x86_64::*;
     /// Rows r0..r3 ↔ columns: lane l of output k is component k of row l.

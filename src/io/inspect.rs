@@ -1,6 +1,6 @@
-//! `tapas info`: what a run directory or a campaign tree holds — systems, realizations, taps per Γ,
-//! complete and incomplete runs, flagged taps, the stages already run with their parameters, sizes on
-//! disk — as one screen of text or as JSON.
+//! `tapas info`: what a run directory or a campaign tree holds, native or imported — systems,
+//! realizations, taps per Γ, complete and incomplete runs, flagged taps, the stages already run with their
+//! parameters, sizes on disk — as one screen of text or as JSON.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;

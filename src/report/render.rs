@@ -1,5 +1,5 @@
-//! `tapas report`: the findings of the paper measured on a campaign tree, written as report.md and as a
-//! self-contained report.html (figures embedded as data URIs: no network, opens from disk).
+//! The report's two forms: report.md, and a self-contained report.html (figures embedded as data URIs: no
+//! network, opens from disk).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -9,7 +9,10 @@ use base64::Engine as _;
 use crate::error::{Error, Result};
 use crate::io::run_dir::atomic_write;
 
-use super::findings::{Detail, Finding, Verdict};
+use crate::ensemble::findings::{Detail, Finding, Verdict};
+
+/// A section before the findings: heading, paragraphs (Markdown), tables.
+pub type Section = (String, Vec<String>, Vec<Detail>);
 
 /// What the report says about where its numbers come from.
 #[derive(Debug, Clone, Default)]
@@ -25,7 +28,7 @@ pub struct Context {
     /// Notes from reading the inputs (left-out realizations, missing layers).
     pub notes: Vec<String>,
     /// Sections before the findings (stationarity, relaxation): heading, paragraphs, tables.
-    pub sections: Vec<(String, Vec<String>, Vec<Detail>)>,
+    pub sections: Vec<Section>,
 }
 
 fn escape_cell(s: &str) -> String {

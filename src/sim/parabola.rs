@@ -1,8 +1,9 @@
-//! Ballistic flight: when no grain touches another grain or a wall and the cell is at rest, every grain
-//! moves on a parabola under gravity alone, which velocity Verlet integrates exactly (a constant force
-//! gives x_k = x_0 + k δt v_0 + a (k δt)²/2, v_k = v_0 + k a δt for any k). The engine can then jump to
-//! just before the first contact instead of stepping there: the same trajectory up to rounding. After a
-//! strong tap (Γ ≳ 10) a bed spends a fifth of its settle in such contact-free flight.
+//! Kinematics of free grains on their parabolas: the times the engine's free flight jumps by. When no grain
+//! touches another grain or a wall and the cell is at rest, every grain moves on a parabola under gravity
+//! alone, which velocity Verlet integrates exactly (a constant force gives x_k = x_0 + k δt v_0 + a (k δt)²/2,
+//! v_k = v_0 + k a δt for any k). The engine can then jump to just before the first contact instead of
+//! stepping there: the same trajectory up to rounding. After a strong tap (Γ ≳ 10) a bed spends a fifth of
+//! its settle in such contact-free flight.
 
 use nalgebra::Vector3;
 
