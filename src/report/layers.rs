@@ -160,4 +160,58 @@ mod tests {
         assert_eq!(flat_twin(&layers, &plain).unwrap().name, "custom_D10_T3_M2_flat");
         assert!(flat_twin(&layers, &fluct).is_none());
     }
+
+    /// A layer file in `run` named `name` whose metadata records `params` (no rows: only the footer is read).
+    fn layer_file(run: &Path, name: &str, params: &str) {
+        std::fs::create_dir_all(run).unwrap();
+        let meta = [(metadata::STAGE_PARAMS.to_string(), params.to_string())];
+        crate::io::parquet::write_table(
+            &run.join(schema::layer_file(name)),
+            schema::layer_schema(),
+            &meta,
+            &[],
+        )
+        .unwrap();
+    }
+
+    #[test]
+    fn a_custom_layer_name_is_read_from_the_files_metadata_and_must_be_one_definition() {
+        let dir = std::env::temp_dir().join(format!("tapas-layers-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let runs: Vec<PathBuf> = (0..3).map(|r| dir.join(format!("r{r}"))).collect();
+        layer_file(
+            &runs[0],
+            "custom",
+            "depth=12 thickness=4 wall_margin=2 base_margin=1.5",
+        );
+        layer_file(
+            &runs[2],
+            "custom",
+            "depth=12 thickness=4 wall_margin=2 base_margin=1.5",
+        );
+        // A run without the layer is passed over; the parameters are those recorded.
+        let p = layer_params(&runs, "custom").unwrap();
+        assert_eq!(
+            (p.depth, p.thickness, p.wall_margin, p.base_margin, p.flat),
+            (12.0, 4.0, 2.0, 1.5, false)
+        );
+        // The same name defined twice: an error naming both files.
+        layer_file(&runs[1], "custom", "depth=12 thickness=5 wall_margin=2");
+        let e = layer_params(&runs, "custom").unwrap_err().to_string();
+        assert!(
+            e.contains("r1") && e.contains("r0") && e.contains("two definitions"),
+            "{e}"
+        );
+        // No run holds it, or its metadata is not a layer's.
+        assert!(
+            layer_params(&runs, "other")
+                .unwrap_err()
+                .to_string()
+                .contains("no run holds")
+        );
+        layer_file(&runs[0], "broken", "depth=12");
+        let e = layer_params(&runs, "broken").unwrap_err().to_string();
+        assert!(e.contains("tapas.stage_params") && e.contains("r0"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
