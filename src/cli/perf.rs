@@ -207,8 +207,7 @@ fn print_and_save(text: &str, out: Option<&std::path::Path>) -> anyhow::Result<(
 }
 
 pub(super) fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
-    use crate::perf::bench_lammps::{BenchSystem, lammps_taps, prepared, table, tapas_taps, work_dir};
-    use crate::sim::pack::StaticCriterion;
+    use crate::perf::bench_lammps::{BenchSystem, SideBySide, side_by_side};
     let mut systems = Vec::new();
     for s in &a.systems {
         let bad = || crate::Error::Parameter {
@@ -222,71 +221,18 @@ pub(super) fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
             width: l.trim().parse().map_err(|_| bad())?,
         });
     }
-    // The quick settle of the campaigns (docs/speed-vs-error.md: each part within error).
-    let quick = crate::run::preset::SettlePreset::quick();
-    let fast = quick.criterion;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.jobs.max(1))
-        .build()?;
-    let mut rows = Vec::new();
-    for sys in systems {
-        eprintln!("N = {}, L = {}: preparing the pack", sys.n, sys.width);
-        let engine = prepared(sys, a.seed)?;
-        let dir = work_dir(&a.dir, sys);
-        let plain = engine.params().clone();
-        let jumps = quick.model(plain.clone());
-        let predicted = crate::perf::levers::predicted_at_2e4(jumps.clone());
-        let coarse = crate::perf::levers::predicted_at(jumps.clone(), fast.settle_dt);
-        let reference = StaticCriterion::default();
-        let mut variants = vec![(plain, reference, "tapas")];
-        if !a.no_fast {
-            variants.push((
-                jumps,
-                fast,
-                "tapas, paper.toml settle: translational KE < 1e-5, ballistic flight (cell and grains), step 3.5e-4 below KE 1e-2",
-            ));
-            if !a.no_predicted {
-                variants.push((
-                    predicted,
-                    fast,
-                    "tapas, paper.toml settle and predicted velocities at δt 2e-4",
-                ));
-                variants.push((
-                    coarse,
-                    fast,
-                    "tapas, paper.toml settle and predicted velocities at δt 3.5e-4",
-                ));
-            }
-        }
-        // LAMMPS on one worker, the tapas lines on the others (one after another with 2 jobs).
-        let (lmp, ours) = pool.install(|| {
-            rayon::join(
-                || lammps_taps(&a.lmp, &engine, &a.gammas, a.taps, &dir),
-                || {
-                    use rayon::prelude::*;
-                    variants
-                        .par_iter()
-                        .map(|(params, c, label)| tapas_taps(&engine, params, &a.gammas, a.taps, c, label))
-                        .collect::<Vec<_>>()
-                },
-            )
-        });
-        let mut codes = vec![lmp?];
-        for r in ours {
-            codes.push(r?);
-        }
-        rows.push((sys, codes));
-        eprint!("{}", table(&rows));
-    }
-    let text = format!(
-        "{}\nΓ = {:?}, {} taps per Γ from the same prepared pack, seed {}; each code serial, {} at a time; \
-         CPU seconds (LAMMPS: of the child process; tapas: of its thread).\n",
-        table(&rows),
-        a.gammas,
-        a.taps,
-        a.seed,
-        a.jobs
-    );
+    let o = SideBySide {
+        lmp: a.lmp.clone(),
+        systems,
+        gammas: a.gammas.clone(),
+        taps: a.taps,
+        seed: a.seed,
+        quick_settle: !a.no_fast,
+        predicted: !a.no_predicted,
+        jobs: a.jobs,
+        dir: a.dir.clone(),
+    };
+    let text = side_by_side(&o, &mut |l| eprint!("{l}"))?;
     print_and_save(&text, a.out.as_deref())
 }
 
@@ -429,70 +375,16 @@ pub(super) fn run_collisions(a: &LeversArgs, phases: usize) -> anyhow::Result<()
 }
 
 pub(super) fn run_bench_chain(a: &BenchChainArgs) -> anyhow::Result<()> {
-    use crate::analysis::voronoi::{bench_points, cell_areas, delaunay_only};
-    use crate::perf::bench_chain::{ChainSize, prepare, time_stages};
+    use crate::perf::bench_chain::{ChainSize, chain_report};
     let size = ChainSize {
         runs: a.runs,
         configs: a.configs,
         grains: a.grains,
         width: a.width,
     };
-    let made = prepare(&a.dir, &size, &mut |l| eprintln!("{l}"))?;
-    if made > 0.0 {
-        eprintln!("campaign written in {made:.1} s");
-    }
-    // Voronoi of 100 000 points on one core: best of 3.
-    let pts = bench_points(100_000, 3);
-    let ids: Vec<u32> = (0..pts.len() as u32).collect();
-    let (mut best, mut spade_only) = (f64::INFINITY, f64::INFINITY);
-    for _ in 0..3 {
-        let t0 = Instant::now();
-        std::hint::black_box(delaunay_only(&ids, &pts)?);
-        spade_only = spade_only.min(t0.elapsed().as_secs_f64());
-        let t0 = Instant::now();
-        let cells = cell_areas(&ids, &pts)?;
-        best = best.min(t0.elapsed().as_secs_f64());
-        std::hint::black_box(cells);
-    }
-    let total = a.runs * a.configs;
-    println!(
-        "chain over {} runs × {} configurations × {} grains = {total} configurations",
-        a.runs, a.configs, a.grains
-    );
-    println!(
-        "{:<12} {:>7} {:>9} {:>12}",
-        "stage", "threads", "seconds", "configs/s"
-    );
-    let mut sums = Vec::new();
-    for &t in &a.threads {
-        let times = time_stages(&a.dir, t)?;
-        let mut sum = 0.0;
-        for s in &times {
-            println!(
-                "{:<12} {:>7} {:>9.2} {:>12.0}",
-                s.stage,
-                s.threads,
-                s.seconds,
-                total as f64 / s.seconds
-            );
-            sum += s.seconds;
-        }
-        println!(
-            "{:<12} {:>7} {:>9.2} {:>12.0}",
-            "chain",
-            t,
-            sum,
-            total as f64 / sum
-        );
-        sums.push((t, sum));
-    }
-    if let [(t1, s1), (t2, s2), ..] = sums[..] {
-        println!("chain speed-up {t2} threads / {t1} thread(s) = {:.2}", s1 / s2);
-    }
-    println!(
-        "voronoi 100000 points, 1 thread: {best:.3} s (best of 3); spade's Delaunay alone {spade_only:.3} s, \
-         cell areas {:.3} s",
-        best - spade_only
+    print!(
+        "{}",
+        chain_report(&a.dir, &size, &a.threads, &mut |l| eprintln!("{l}"))?
     );
     Ok(())
 }

@@ -186,3 +186,74 @@ pub fn time_stages(dir: &Path, threads: usize) -> Result<Vec<StageTime>> {
     }
     Ok(out)
 }
+
+/// The whole benchmark as its table: the campaign made (or reused) in `dir`, the stages timed at each of
+/// `threads`, the chain's speed-up, and the Voronoi tessellation of 100 000 points on one core (best of 3).
+pub fn chain_report(
+    dir: &Path,
+    size: &ChainSize,
+    threads: &[usize],
+    log: &mut impl FnMut(&str),
+) -> Result<String> {
+    use crate::analysis::voronoi::{bench_points, cell_areas, delaunay_only};
+    use std::fmt::Write as _;
+    let made = prepare(dir, size, log)?;
+    if made > 0.0 {
+        log(&format!("campaign written in {made:.1} s"));
+    }
+    let pts = bench_points(100_000, 3);
+    let ids: Vec<u32> = (0..pts.len() as u32).collect();
+    let (mut best, mut spade_only) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..3 {
+        let t0 = Instant::now();
+        std::hint::black_box(delaunay_only(&ids, &pts)?);
+        spade_only = spade_only.min(t0.elapsed().as_secs_f64());
+        let t0 = Instant::now();
+        let cells = cell_areas(&ids, &pts)?;
+        best = best.min(t0.elapsed().as_secs_f64());
+        std::hint::black_box(cells);
+    }
+    let total = size.runs * size.configs;
+    let mut out = String::new();
+    let line = |out: &mut String, stage: &str, t: usize, secs: f64| {
+        let _ = writeln!(
+            out,
+            "{stage:<12} {t:>7} {secs:>9.2} {:>12.0}",
+            total as f64 / secs
+        );
+    };
+    let _ = writeln!(
+        out,
+        "chain over {} runs × {} configurations × {} grains = {total} configurations",
+        size.runs, size.configs, size.grains
+    );
+    let _ = writeln!(
+        out,
+        "{:<12} {:>7} {:>9} {:>12}",
+        "stage", "threads", "seconds", "configs/s"
+    );
+    let mut sums = Vec::new();
+    for &t in threads {
+        let times = time_stages(dir, t)?;
+        for s in &times {
+            line(&mut out, &s.stage, s.threads, s.seconds);
+        }
+        let sum: f64 = times.iter().map(|s| s.seconds).sum();
+        line(&mut out, "chain", t, sum);
+        sums.push((t, sum));
+    }
+    if let [(t1, s1), (t2, s2), ..] = sums[..] {
+        let _ = writeln!(
+            out,
+            "chain speed-up {t2} threads / {t1} thread(s) = {:.2}",
+            s1 / s2
+        );
+    }
+    let _ = writeln!(
+        out,
+        "voronoi 100000 points, 1 thread: {best:.3} s (best of 3); spade's Delaunay alone {spade_only:.3} s, \
+         cell areas {:.3} s",
+        best - spade_only
+    );
+    Ok(out)
+}

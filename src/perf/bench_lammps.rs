@@ -335,6 +335,103 @@ pub fn work_dir(root: &Path, sys: BenchSystem) -> PathBuf {
     root.join(format!("N{}_L{}", sys.n, sys.width))
 }
 
+/// What `tapas bench-lammps` compares.
+#[derive(Debug, Clone)]
+pub struct SideBySide {
+    /// The LAMMPS binary.
+    pub lmp: PathBuf,
+    /// The systems, each from its own prepared pack.
+    pub systems: Vec<BenchSystem>,
+    /// Γ values, descending.
+    pub gammas: Vec<f64>,
+    /// Taps per Γ.
+    pub taps: u32,
+    /// Seed of the prepared packs.
+    pub seed: u64,
+    /// Add tapas with the quick settle of the campaigns.
+    pub quick_settle: bool,
+    /// With the quick settle, add predicted velocities at δt 2e-4 and at the coarse settle step.
+    pub predicted: bool,
+    /// Runs at a time (LAMMPS and tapas side by side; each serial and timed in CPU seconds).
+    pub jobs: usize,
+    /// Working directory of the LAMMPS runs.
+    pub dir: PathBuf,
+}
+
+/// Runs LAMMPS and the tapas variants on each system's pack, LAMMPS on one worker and the tapas lines on
+/// the others; `progress` gets the table so far after each system. Returns the final table with its
+/// conditions.
+pub fn side_by_side(o: &SideBySide, progress: &mut dyn FnMut(&str)) -> Result<String> {
+    use crate::perf::levers::{predicted_at, predicted_at_2e4};
+    use crate::run::preset::SettlePreset;
+    // The quick settle of the campaigns (docs/speed-vs-error.md: each part within error).
+    let quick = SettlePreset::quick();
+    let fast = quick.criterion;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(o.jobs.max(1))
+        .build()
+        .map_err(|e| Error::Parameter {
+            name: "--jobs".into(),
+            value: o.jobs.to_string(),
+            allowed: format!("a thread count this machine can start ({e})"),
+        })?;
+    let mut rows = Vec::new();
+    for &sys in &o.systems {
+        progress(&format!("N = {}, L = {}: preparing the pack\n", sys.n, sys.width));
+        let engine = prepared(sys, o.seed)?;
+        let dir = work_dir(&o.dir, sys);
+        let plain = engine.params().clone();
+        let jumps = quick.model(plain.clone());
+        let mut variants = vec![(plain, StaticCriterion::default(), "tapas")];
+        if o.quick_settle {
+            variants.push((
+                jumps.clone(),
+                fast,
+                "tapas, paper.toml settle: translational KE < 1e-5, ballistic flight (cell and grains), step 3.5e-4 below KE 1e-2",
+            ));
+            if o.predicted {
+                variants.push((
+                    predicted_at_2e4(jumps.clone()),
+                    fast,
+                    "tapas, paper.toml settle and predicted velocities at δt 2e-4",
+                ));
+                variants.push((
+                    predicted_at(jumps, fast.settle_dt),
+                    fast,
+                    "tapas, paper.toml settle and predicted velocities at δt 3.5e-4",
+                ));
+            }
+        }
+        let (lmp, ours) = pool.install(|| {
+            rayon::join(
+                || lammps_taps(&o.lmp, &engine, &o.gammas, o.taps, &dir),
+                || {
+                    use rayon::prelude::*;
+                    variants
+                        .par_iter()
+                        .map(|(params, c, label)| tapas_taps(&engine, params, &o.gammas, o.taps, c, label))
+                        .collect::<Vec<_>>()
+                },
+            )
+        });
+        let mut codes = vec![lmp?];
+        for r in ours {
+            codes.push(r?);
+        }
+        rows.push((sys, codes));
+        progress(&table(&rows));
+    }
+    Ok(format!(
+        "{}\nΓ = {:?}, {} taps per Γ from the same prepared pack, seed {}; each code serial, {} at a time; \
+         CPU seconds (LAMMPS: of the child process; tapas: of its thread).\n",
+        table(&rows),
+        o.gammas,
+        o.taps,
+        o.seed,
+        o.jobs
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
