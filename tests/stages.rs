@@ -95,6 +95,17 @@ fn chain_gives_observables_its_inputs_imply_and_layers_live_side_by_side() {
         "shallow",
     ]);
     ok(&["layer", r, "--depth", "2", "--thickness", "5"]);
+    // The same layer named by its default name: the same file, byte for byte.
+    let by_flags = std::fs::read(run.join("layer_D2_T5_M2.parquet")).unwrap();
+    ok(&["layer", r, "--from-name", "D2_T5_M2"]);
+    assert!(std::fs::read(run.join("layer_D2_T5_M2.parquet")).unwrap() == by_flags);
+    let (success, err) = tapas(&["layer", r, "--from-name", "shallow"]);
+    assert!(
+        !success && err.contains("--from-name shallow: not a layer's default name"),
+        "{err}"
+    );
+    let (success, _) = tapas(&["layer", r, "--from-name", "D2_T5_M2", "--depth", "3"]);
+    assert!(!success, "--from-name and --depth together");
     ok(&["voronoi", r, "--layer", "shallow"]);
     ok(&["stress", r]);
     ok(&["observables", r, "--layer", "shallow"]);
