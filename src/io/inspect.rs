@@ -227,7 +227,7 @@ pub fn render(t: &TreeInfo) -> String {
     );
     for ((w, n), runs) in &systems {
         let width = f64::from_bits(*w);
-        let h = (*n as f64 / width * (1.0 + 1e-12)).floor();
+        let h = super::run_dir::nominal_height(*n, width);
         let reals: Vec<u32> = runs.iter().filter_map(|r| r.realization).collect();
         let _ = writeln!(
             s,

@@ -127,15 +127,19 @@ pub struct HiveKeys {
     pub realization: u32,
 }
 
+/// The nominal height h = int(N/L) of `n_grains` grains in a cell of width `width` (paper Sec. III B).
+/// Campaigns size columns as N = ceil(h L), and with a decimal L the quotient N / L can land a rounding
+/// error below h (309 / 10.3), so it is floored with a relative tolerance that absorbs it.
+pub fn nominal_height(n_grains: usize, width: f64) -> f64 {
+    (n_grains as f64 / width * (1.0 + 1e-12)).floor()
+}
+
 impl HiveKeys {
-    /// The keys of the run of `n_grains` grains in a cell of width `width`: h = int(N/L), as
-    /// campaigns size their columns (N = ceil(h L)), so the quotient is floored with a relative
-    /// tolerance that absorbs ceil's rounding.
+    /// The keys of the run of `n_grains` grains in a cell of width `width` ([`nominal_height`]).
     pub fn of_grains(width: f64, n_grains: usize, realization: u32) -> HiveKeys {
-        let height = (n_grains as f64 / width * (1.0 + 1e-12)).floor();
         HiveKeys {
             width,
-            height,
+            height: nominal_height(n_grains, width),
             realization,
         }
     }

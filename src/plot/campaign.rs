@@ -37,7 +37,6 @@ pub fn campaign_figures(tree: &Path, layers: &FigureLayers, out: &Path) -> Resul
         .map(|s| s.2.clone())
         .unwrap_or_else(|| runs[0].clone());
     let pic = config_picture(&pick, layers.means, None)?;
-    figures::register_fonts();
     let mut written = figures::ensemble_figures(&means, &fluct, layers, out)?;
     written.extend(figures::configuration_figure(&pic, out, "fig2_configuration")?);
     Ok(written)

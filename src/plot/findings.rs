@@ -55,20 +55,12 @@ fn pressure_depth(profiles: &[DepthProfile]) -> Grid {
                 .flat_map(|p| p.per_run.iter().map(Vec::len))
                 .max()
                 .unwrap_or(1) as f64;
-            out.push(Series {
-                style: style_for(profiles.len()),
-                label: "weight of the grains above (slope 1)".into(),
-                points: [0.0, deepest]
-                    .into_iter()
-                    .map(|x| Pt {
-                        x,
-                        y: x,
-                        xerr: 0.0,
-                        yerr: 0.0,
-                        hollow: false,
-                    })
-                    .collect(),
-            });
+            out.push(Series::identity(
+                style_for(profiles.len()),
+                "weight of the grains above (slope 1)",
+                0.0,
+                deepest,
+            ));
         }
         out
     };

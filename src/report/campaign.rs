@@ -4,7 +4,7 @@
 
 use crate::ensemble::findings::{Q, System};
 use crate::io::run_dir::RUN_TOML;
-use crate::run::config::{RunConfig, split_recorded_version};
+use crate::run::config::RunConfig;
 use crate::run::preset::SettlePreset;
 
 /// The campaign's paragraphs (Markdown): `run_toml` is one run's stored run.toml, `k_avg` the
@@ -37,7 +37,7 @@ pub(super) fn campaign_text(
     let f = |k: &str| get("static", k).map_or("(default)".into(), |v| v.to_string());
     let model = |k: &str| get("model", k).map_or("(default)".into(), |v| v.to_string());
     // The settle is recognised from the parsed configuration, not from its text.
-    let cfg = RunConfig::from_toml(&split_recorded_version(run_toml).0, RUN_TOML).ok();
+    let cfg = RunConfig::from_recorded(run_toml, RUN_TOML).ok();
     let predicted = cfg.as_ref().is_some_and(|c| c.model.predicted_velocity);
     let bias = match cfg.as_ref().and_then(SettlePreset::of) {
         _ if predicted => {

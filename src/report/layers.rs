@@ -82,13 +82,17 @@ pub fn layer_params(runs: &[PathBuf], name: &str) -> Result<LayerParams> {
     })
 }
 
-/// Every layer with a realization table in `tree`, with its parameters read from `runs`.
-pub fn campaign_layers(tree: &Path, runs: &[PathBuf]) -> Result<Vec<Layer>> {
-    layers_with_tables(tree)?
-        .into_iter()
+/// The layers `names` (those with a realization table, [`layers_with_tables`]), each with its
+/// parameters read from `runs`.
+pub fn campaign_layers(names: &[String], runs: &[PathBuf]) -> Result<Vec<Layer>> {
+    names
+        .iter()
         .map(|name| {
-            let params = layer_params(runs, &name)?;
-            Ok(Layer { name, params })
+            let params = layer_params(runs, name)?;
+            Ok(Layer {
+                name: name.clone(),
+                params,
+            })
         })
         .collect()
 }

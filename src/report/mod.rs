@@ -70,7 +70,7 @@ pub fn report(o: &ReportOptions) -> Result<Report> {
     let (means, dropped) = stationary::only_stationary(&means_all);
     let (fluct, _) = stationary::only_stationary(&fluct_all);
     // The layers as their files define them; the two named ones must be among them.
-    let all = layers::campaign_layers(tree, &runs)?;
+    let all = layers::campaign_layers(&names, &runs)?;
     let params_of = |name: &str| {
         all.iter()
             .find(|l| l.name == name)

@@ -143,6 +143,12 @@ impl RunConfig {
         Ok(cfg)
     }
 
+    /// Parses a run directory's stored run.toml: its recorded `tapas_version` set aside, the rest as
+    /// [`RunConfig::from_toml`] reads it.
+    pub fn from_recorded(text: &str, origin: &str) -> Result<RunConfig> {
+        RunConfig::from_toml(&split_recorded_version(text).0, origin)
+    }
+
     /// The resolved configuration as TOML (every key, defaults included).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).unwrap_or_default()
@@ -150,8 +156,7 @@ impl RunConfig {
 
     /// Nominal height h = int(N/L) (paper Sec. III B).
     pub fn nominal_height(&self) -> u32 {
-        // N = ceil(h L) with a decimal L: N / L can land a rounding error below h (309 / 10.3).
-        (self.n_grains as f64 / self.model.width * (1.0 + 1e-12)).floor() as u32
+        crate::io::run_dir::nominal_height(self.n_grains, self.model.width) as u32
     }
 
     /// Checks ranges; errors name the key as written in run.toml.

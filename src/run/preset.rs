@@ -117,12 +117,6 @@ impl SettlePreset {
         }
     }
 
-    /// `cfg` settled by this preset: its criterion and model switches.
-    pub fn apply(&self, cfg: &mut RunConfig) {
-        cfg.static_criterion = self.criterion;
-        cfg.model = self.model(cfg.model.clone());
-    }
-
     /// Whether `cfg` settles as this preset does (criterion and switches equal; the rest is free).
     pub fn is_used_by(&self, cfg: &RunConfig) -> bool {
         cfg.static_criterion == self.criterion
@@ -180,7 +174,8 @@ mod tests {
         let q = SettlePreset::quick();
         let mut cfg = RunConfig::default();
         assert_eq!(SettlePreset::of(&cfg), None);
-        q.apply(&mut cfg);
+        cfg.static_criterion = q.criterion;
+        cfg.model = q.model(cfg.model.clone());
         assert_eq!(SettlePreset::of(&cfg), Some(q));
         // Through run.toml and back: the comparison is of parsed values.
         let back = RunConfig::from_toml(&cfg.to_toml(), "test").unwrap();

@@ -19,7 +19,7 @@ use crate::io::schema::{
     metadata, taps_batch, wall,
 };
 use crate::run::checkpoint::{self, Checkpoint, Position};
-use crate::run::config::{RunConfig, split_recorded_version};
+use crate::run::config::RunConfig;
 use crate::sim::pack::{SettleOutcome, StaticCriterion, random_column, settle};
 use crate::sim::{Body, Engine, Wall};
 
@@ -107,7 +107,7 @@ pub fn is_complete(dir: &Path) -> bool {
 pub fn read_run_config(dir: &Path) -> Result<RunConfig> {
     let path = dir.join(RUN_TOML);
     let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-    RunConfig::from_toml(&split_recorded_version(&text).0, &path.display().to_string())
+    RunConfig::from_recorded(&text, &path.display().to_string())
 }
 
 fn prepare_dir(dir: &Path, cfg: &RunConfig, mode: Mode) -> Result<()> {

@@ -72,20 +72,8 @@ pub(crate) fn eps_readings(sys: &Systems, means: &[EnsembleRow]) -> Grid {
     let diagonal = |xs: Vec<f64>| {
         let lo = xs.iter().copied().fold(f64::MAX, f64::min);
         let hi = xs.iter().copied().fold(f64::MIN, f64::max);
-        Series {
-            style: crate::plot::render::style_for(sys.list.len()),
-            label: "ε measured = ε of Eq. 2".into(),
-            points: [lo, hi]
-                .into_iter()
-                .map(|x| Pt {
-                    x,
-                    y: x,
-                    xerr: 0.0,
-                    yerr: 0.0,
-                    hollow: false,
-                })
-                .collect(),
-        }
+        let style = crate::plot::render::style_for(sys.list.len());
+        Series::identity(style, "ε measured = ε of Eq. 2", lo, hi)
     };
     let eps = |r: &EnsembleRow| Stat {
         mean: r.eps_measured.mean,

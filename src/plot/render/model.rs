@@ -46,6 +46,22 @@ pub(crate) struct Series {
 }
 
 impl Series {
+    /// The line y = x from `lo` to `hi`, without error bars: a reference a figure draws beside its data.
+    pub fn identity(style: SeriesStyle, label: &str, lo: f64, hi: f64) -> Series {
+        let at = |x| Pt {
+            x,
+            y: x,
+            xerr: 0.0,
+            yerr: 0.0,
+            hollow: false,
+        };
+        Series {
+            style,
+            label: label.into(),
+            points: vec![at(lo), at(hi)],
+        }
+    }
+
     pub(super) fn finite_points(&self) -> impl Iterator<Item = &Pt> + '_ {
         self.points.iter().filter(|p| p.finite())
     }
