@@ -46,7 +46,7 @@ fn drop_on_base(p: Params, z0: f64) -> (f64, f64) {
     for _ in 0..100_000_000u64 {
         let v_before = e.kinematics()[0].v.z;
         e.step().unwrap();
-        let touching = e.wall_slots()[0].overlap[base] > 0.0;
+        let touching = e.wall_slots()[0].wall[base].overlap > 0.0;
         if touching {
             steps += 1;
             v_in.get_or_insert(v_before);

@@ -71,7 +71,7 @@ fn lift_off(co_moving: bool) -> (f64, f64) {
     let base = Wall::Base as usize;
     for _ in 0..20_000 {
         e.step().unwrap();
-        if e.wall_slots()[0].overlap[base] <= 0.0 {
+        if e.wall_slots()[0].wall[base].overlap <= 0.0 {
             return ((e.step_index() - start) as f64 * dt, e.kinematics()[0].v.z);
         }
     }
@@ -122,7 +122,7 @@ fn static_criterion_does_not_stop_at_the_apex_of_a_flight() {
         let airborne = eng
             .wall_slots()
             .iter()
-            .all(|s| s.overlap[Wall::Base as usize] <= 0.0);
+            .all(|s| s.wall[Wall::Base as usize].overlap <= 0.0);
         if airborne {
             min_ke_in_flight = min_ke_in_flight.min(eng.kinetic_energy().translational);
             stopped_in_flight |= crit.holds(eng);

@@ -18,7 +18,7 @@ fn compare_with_brute_force(e: &mut Engine) -> f64 {
         .filter(|p| p.overlap > 0.0)
         .map(|p| ((p.i, p.j), p.history))
         .collect();
-    let mut wall_h: Vec<_> = e.wall_slots().iter().map(|w| w.history).collect();
+    let mut wall_h: Vec<_> = e.wall_slots().iter().map(|w| w.wall.map(|c| c.history)).collect();
     let reference = brute_force_loads(e, &mut pair_h, &mut wall_h);
     e.compute_forces(true);
     let scale = reference.iter().map(|l| l.force.norm()).fold(1.0, f64::max);

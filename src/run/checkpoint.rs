@@ -123,10 +123,11 @@ pub fn encode(c: &Checkpoint) -> Vec<u8> {
             w.vec3(v);
         }
         for i in 0..N_WALLS {
-            w.vec3(&ws.history[i]);
-            w.vec3(&ws.force[i]);
-            w.vec3(&ws.tangential[i]);
-            w.f64(ws.overlap[i]);
+            let c = &ws.wall[i];
+            w.vec3(&c.history);
+            w.vec3(&c.force);
+            w.vec3(&c.tangential);
+            w.f64(c.overlap);
         }
     }
     w.u64(s.pairs.len() as u64);
@@ -195,10 +196,11 @@ pub fn decode(buf: &[u8]) -> std::result::Result<Checkpoint, String> {
         reference.push(r.vec3()?);
         let mut ws = WallSlots::default();
         for i in 0..N_WALLS {
-            ws.history[i] = r.vec3()?;
-            ws.force[i] = r.vec3()?;
-            ws.tangential[i] = r.vec3()?;
-            ws.overlap[i] = r.f64()?;
+            let c = &mut ws.wall[i];
+            c.history = r.vec3()?;
+            c.force = r.vec3()?;
+            c.tangential = r.vec3()?;
+            c.overlap = r.f64()?;
         }
         walls.push(ws);
     }
@@ -260,8 +262,8 @@ mod tests {
             omega: Vector3::y(),
         }];
         let mut ws = WallSlots::default();
-        ws.history[0] = Vector3::new(1e-9, 0.0, 0.0);
-        ws.overlap[0] = 1e-5;
+        ws.wall[0].history = Vector3::new(1e-9, 0.0, 0.0);
+        ws.wall[0].overlap = 1e-5;
         let snap = Snapshot {
             step: 123_456,
             drive: Drive::Tap {

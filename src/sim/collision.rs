@@ -75,7 +75,7 @@ fn base_impact(p: &Params, vn: f64, vt: f64, phase: f64) -> Result<(f64, f64, f6
     let mut e = Engine::new(p.clone(), &[Vector3::new(3.0, 0.5 * p.thickness, 0.5 + gap)], 1)?;
     e.set_velocity(0, Vector3::new(vt, 0.0, -vn));
     let base = Wall::Base as usize;
-    through_contact(&mut e, |e| e.wall_slots()[0].overlap[base] > 0.0)?;
+    through_contact(&mut e, |e| e.wall_slots()[0].wall[base].overlap > 0.0)?;
     let k = e.kinematics()[0];
     let per_vt = |x: f64| if vt == 0.0 { 0.0 } else { x / vt };
     Ok((

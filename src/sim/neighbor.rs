@@ -8,25 +8,29 @@
 
 use nalgebra::Vector3;
 
-/// State of one listed pair (i < j): its tangential history and the forces of the last evaluation
-/// (`repr(C)`: the AVX2 gather of the pair kernel loads `history` 4 components wide).
+/// State of one listed pair (i < j): its tangential history and the forces of the last evaluation.
+///
+/// `repr(C)` and 64-byte aligned so that what every step reads of every listed pair — the ids, the overlap
+/// (the distance test) and the force and torque (each grain's sum) — is one cache line, and the fields only a
+/// touching pair needs (`history`, `tangential`) the next; the AVX2 kernel of `sim::engine::pair_lanes`
+/// relies on this order.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[repr(C)]
+#[repr(C, align(64))]
 pub struct PairSlot {
     /// First grain (smaller id).
     pub i: u32,
     /// Second grain.
     pub j: u32,
-    /// Tangential history ξ seen from i (zero when not in contact).
-    pub history: Vector3<f64>,
     /// Total contact force on i (on j it is the opposite).
     pub force: Vector3<f64>,
-    /// Tangential part of `force`.
-    pub tangential: Vector3<f64>,
     /// Torque on i from this contact; for equal radii the torque on j is the same.
     pub torque: Vector3<f64>,
-    /// Overlap δ (≤ 0 when not in contact).
+    /// Overlap δ (0 when not in contact).
     pub overlap: f64,
+    /// Tangential history ξ seen from i (zero when not in contact).
+    pub history: Vector3<f64>,
+    /// Tangential part of `force`.
+    pub tangential: Vector3<f64>,
 }
 
 impl PairSlot {
@@ -42,13 +46,15 @@ impl PairSlot {
         }
     }
 
-    /// The pair does not touch this step: a contact that was open drops its history and forces.
+    /// The pair does not touch this step: a contact that was open drops its history and forces. A slot
+    /// already at rest is not written, so the step dirties only the cache lines of pairs that changed.
     #[inline(always)]
     pub fn separate(&mut self) {
         if self.overlap > 0.0 {
             *self = PairSlot::new(self.i, self.j, Vector3::zeros());
+        } else if self.overlap.to_bits() != 0 {
+            self.overlap = 0.0;
         }
-        self.overlap = 0.0;
     }
 }
 

@@ -58,8 +58,8 @@ pub fn state_bits(e: &Engine) -> Vec<u64> {
         out.extend(p.history.iter().map(|c| c.to_bits()));
     }
     for w in e.wall_slots() {
-        for h in &w.history {
-            out.extend(h.iter().map(|c| c.to_bits()));
+        for c in &w.wall {
+            out.extend(c.history.iter().map(|x| x.to_bits()));
         }
     }
     out

@@ -33,7 +33,7 @@ impl Engine {
     pub fn wall_loads(&self) -> [Vector3<f64>; N_WALLS] {
         let mut out = [Vector3::zeros(); N_WALLS];
         for s in &self.walls {
-            for (o, f) in out.iter_mut().zip(&s.force) {
+            for (o, f) in out.iter_mut().zip(s.wall.iter().map(|c| &c.force)) {
                 *o += f;
             }
         }
@@ -61,15 +61,16 @@ impl Engine {
         for (i, s) in self.walls.iter().enumerate() {
             for &w in self.cell.walls() {
                 let k = w as usize;
-                if s.overlap[k] > 0.0 {
+                let s = &s.wall[k];
+                if s.overlap > 0.0 {
                     let (_, n) = self.cell.distance(w, &self.kin[i].x, z_cell);
                     out.push(ContactRecord {
                         i: i as u32,
                         other: Body::Wall(w),
-                        point: self.kin[i].x - n * (RADIUS - 0.5 * s.overlap[k]),
-                        normal: s.force[k] - s.tangential[k],
-                        tangential: s.tangential[k],
-                        overlap: s.overlap[k],
+                        point: self.kin[i].x - n * (RADIUS - 0.5 * s.overlap),
+                        normal: s.force - s.tangential,
+                        tangential: s.tangential,
+                        overlap: s.overlap,
                     });
                 }
             }
@@ -148,7 +149,7 @@ impl Engine {
         }
         for (i, s) in self.walls.iter().enumerate() {
             for w in WALLS {
-                let o = s.overlap[w as usize];
+                let o = s.wall[w as usize].overlap;
                 if o > lim || o.is_nan() {
                     what.push(format!("grain {i} overlaps the {} wall by {o:.4e} d", w.name()));
                 }

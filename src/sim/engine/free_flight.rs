@@ -93,7 +93,7 @@ impl Engine {
             .enumerate()
         {
             let listed = nl.row_start[i] != nl.row_start[i + 1] || nl.rev_start[i] != nl.rev_start[i + 1];
-            if listed || self.sleepers[i].asleep || self.walls[i].overlap.iter().any(|&o| o > 0.0) {
+            if listed || self.sleepers[i].asleep || self.wall_touch[i] != 0 {
                 continue;
             }
             // The velocity at the step: the closing half-kick is gravity's alone (with predicted
@@ -160,7 +160,7 @@ impl Engine {
             || !self.external.is_empty()
             || !self.drive.finished(self.step)
             || self.nlist.pairs.iter().any(|p| p.overlap > 0.0)
-            || self.walls.iter().any(|w| w.overlap.iter().any(|&o| o > 0.0))
+            || self.wall_touch.iter().any(|&t| t != 0)
         {
             return 0;
         }

@@ -4,11 +4,10 @@
 use nalgebra::Vector3;
 
 use super::free_flight::FreeSlot;
-use super::state::StepInputs;
-use super::{Kinematics, Loads, SleepSlot, WallSlots};
+use super::state::{PairsRead, StepInputs};
+use super::{Kinematics, Loads, SleepSlot, WallContact, WallSlots};
 use crate::sim::cell::Wall;
 use crate::sim::contact::ContactInput;
-use crate::sim::neighbor::NeighborList;
 use crate::sim::params::{INERTIA, MASS, RADIUS};
 use crate::sim::simd::with_avx2;
 
@@ -20,14 +19,30 @@ with_avx2! {
         kin: &mut [Kinematics],
         loads: &mut [Loads],
         walls: &mut [WallSlots],
+        touch: &mut [u8],
         sleepers: &mut [SleepSlot],
         free: &[FreeSlot],
-        nl: &NeighborList,
+        nl: PairsRead,
         external: &[Vector3<f64>],
         c: &StepInputs,
         kick: bool,
     ) -> (f64, bool)
 }
+
+/// The grain kernel's signature (either build of `WITH_OPTIONS`).
+pub(super) type GrainKernel = fn(
+    usize,
+    &mut [Kinematics],
+    &mut [Loads],
+    &mut [WallSlots],
+    &mut [u8],
+    &mut [SleepSlot],
+    &[FreeSlot],
+    PairsRead,
+    &[Vector3<f64>],
+    &StepInputs,
+    bool,
+) -> (f64, bool);
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -36,9 +51,10 @@ fn grain_kernel_body<const WITH_OPTIONS: bool>(
     kin: &mut [Kinematics],
     loads: &mut [Loads],
     walls: &mut [WallSlots],
+    touch: &mut [u8],
     sleepers: &mut [SleepSlot],
     free: &[FreeSlot],
-    nl: &NeighborList,
+    nl: PairsRead,
     external: &[Vector3<f64>],
     c: &StepInputs,
     kick: bool,
@@ -46,11 +62,12 @@ fn grain_kernel_body<const WITH_OPTIONS: bool>(
     let mut max_overlap = 0.0f64;
     let mut woke = false;
     let half = 0.5 * c.dt;
-    let pairs = &nl.pairs;
-    for (k, ((g, load), ws)) in kin
+    let pairs = nl.slots;
+    for (k, (((g, load), ws), touched)) in kin
         .iter_mut()
         .zip(loads.iter_mut())
         .zip(walls.iter_mut())
+        .zip(touch.iter_mut())
         .enumerate()
     {
         let i = offset + k;
@@ -75,7 +92,7 @@ fn grain_kernel_body<const WITH_OPTIONS: bool>(
             f -= g.v * (MASS * c.damping);
             t -= g.omega * (INERTIA * c.damping);
         }
-        for p in &pairs[nl.row_start[i] as usize..nl.row_start[i + 1] as usize] {
+        for p in pairs.range(nl.row_start[i] as usize, nl.row_start[i + 1] as usize) {
             f += p.force;
             t += p.torque;
         }
@@ -86,12 +103,13 @@ fn grain_kernel_body<const WITH_OPTIONS: bool>(
         }
         // Each wall spelt out with a constant `Wall`, so its normal is a constant after inlining.
         let mut acc = (f, t, max_overlap);
-        wall_contact(Wall::Base, g, ws, c, &mut acc);
-        wall_contact(Wall::Left, g, ws, c, &mut acc);
-        wall_contact(Wall::Right, g, ws, c, &mut acc);
+        let mut at_wall = WallAt { slots: ws, touched };
+        wall_contact(Wall::Base, g, &mut at_wall, c, &mut acc);
+        wall_contact(Wall::Left, g, &mut at_wall, c, &mut acc);
+        wall_contact(Wall::Right, g, &mut at_wall, c, &mut acc);
         if c.cell.has_front_back {
-            wall_contact(Wall::Front, g, ws, c, &mut acc);
-            wall_contact(Wall::Back, g, ws, c, &mut acc);
+            wall_contact(Wall::Front, g, &mut at_wall, c, &mut acc);
+            wall_contact(Wall::Back, g, &mut at_wall, c, &mut acc);
         }
         let (f, t) = (acc.0, acc.1);
         max_overlap = acc.2;
@@ -139,17 +157,25 @@ pub(super) fn half_kick(g: &mut Kinematics, f: Vector3<f64>, t: Vector3<f64>, ha
     }
 }
 
+/// A grain's wall slots and its byte of touched walls (bit `w` set while `slots.wall[w].overlap > 0`): the slots
+/// are read only at a touched wall or one just left, so a grain away from the walls reads one byte.
+struct WallAt<'a> {
+    slots: &'a mut WallSlots,
+    touched: &'a mut u8,
+}
+
 /// The contact of grain `g` with wall `w`: adds its force and torque to `acc` = (force, torque, max overlap)
 /// and keeps the wall slot's history; an opened contact drops its history.
 #[inline(always)]
 fn wall_contact(
     w: Wall,
     g: &Kinematics,
-    ws: &mut WallSlots,
+    at: &mut WallAt,
     c: &StepInputs,
     acc: &mut (Vector3<f64>, Vector3<f64>, f64),
 ) {
     let s = w as usize;
+    let bit = 1u8 << s;
     let (dist, normal) = c.cell.distance(w, &g.x, c.z_cell);
     let overlap = RADIUS - dist;
     if overlap > 0.0 {
@@ -160,22 +186,30 @@ fn wall_contact(
             omega_sum: g.omega,
             m_eff: MASS, // the wall's mass is infinite (LAMMPS fix wall/gran: meff = m_i)
         };
-        let (h, dt, update) = (&mut ws.history[s], c.dt, c.update_history);
+        let ws = &mut at.slots.wall[s];
+        let (h, dt, update) = (&mut ws.history, c.dt, c.update_history);
         let cf = match w {
             Wall::Left | Wall::Right => c.law.force_axis::<0>(&input, h, dt, update),
             Wall::Front | Wall::Back => c.law.force_axis::<1>(&input, h, dt, update),
             Wall::Base => c.law.force_axis::<2>(&input, h, dt, update),
         };
-        ws.force[s] = cf.total;
-        ws.tangential[s] = cf.tangential;
-        ws.overlap[s] = overlap;
+        ws.force = cf.total;
+        ws.tangential = cf.tangential;
+        ws.overlap = overlap;
+        *at.touched |= bit;
         acc.0 += cf.total;
         acc.1 += cf.torque;
         acc.2 = acc.2.max(overlap);
-    } else if ws.overlap[s] > 0.0 {
-        ws.history[s] = Vector3::zeros();
-        ws.force[s] = Vector3::zeros();
-        ws.tangential[s] = Vector3::zeros();
-        ws.overlap[s] = 0.0;
+    } else if *at.touched & bit != 0 {
+        at.slots.wall[s] = WallContact::default();
+        *at.touched &= !bit;
     }
+}
+
+/// The byte of touched walls of a grain's slots (see `WallAt`).
+pub(super) fn touched_walls(ws: &WallSlots) -> u8 {
+    ws.wall
+        .iter()
+        .enumerate()
+        .fold(0, |b, (s, c)| if c.overlap > 0.0 { b | 1 << s } else { b })
 }

@@ -35,13 +35,15 @@ mod diagnostics;
 mod drift;
 mod free_flight;
 mod grain_pass;
+mod interleaved;
 mod pair_lanes;
 mod pairs;
 mod state;
 mod step;
 
 pub use state::{
-    Body, ContactRecord, Kinematics, KineticEnergy, Loads, SleepRule, SleepSlot, Snapshot, WallSlots,
+    Body, ContactRecord, Kinematics, KineticEnergy, Loads, SleepRule, SleepSlot, Snapshot, WallContact,
+    WallSlots,
 };
 
 use nalgebra::Vector3;
@@ -62,6 +64,12 @@ pub struct Engine {
     kin: Vec<Kinematics>,
     loads: Vec<Loads>,
     walls: Vec<WallSlots>,
+    /// The grains of each thread in the interleaved passes, for the list build and thread count they were
+    /// made for.
+    ranges: ((u64, usize), Vec<interleaved::ThreadRange>),
+    /// Per grain, bit `w` set while it touches wall `w` (`walls[i].wall[w].overlap > 0`), kept by the grain pass:
+    /// the one byte it reads of a grain away from the walls.
+    wall_touch: Vec<u8>,
     external: Vec<Vector3<f64>>,
     nlist: NeighborList,
     step: u64,
@@ -197,6 +205,8 @@ impl Engine {
             params,
             kin,
             loads,
+            wall_touch: walls.iter().map(grain_pass::touched_walls).collect(),
+            ranges: ((u64::MAX, 0), Vec::new()),
             walls,
             external: Vec::new(),
             nlist,

@@ -3,7 +3,7 @@
 //! either way and the same as one pair at a time.
 
 use super::Kinematics;
-use super::state::StepInputs;
+use super::state::{Span, StepInputs};
 use crate::sim::neighbor::PairSlot;
 use crate::sim::params::{DIAMETER, MASS};
 #[cfg(target_arch = "x86_64")]
@@ -15,9 +15,9 @@ const _: () = {
     use std::mem::{offset_of, size_of};
     assert!(offset_of!(Kinematics, v) == 24 && offset_of!(Kinematics, omega) == 48);
     assert!(size_of::<Kinematics>() == 72);
-    assert!(offset_of!(PairSlot, history) == 8 && offset_of!(PairSlot, force) == 32);
-    assert!(offset_of!(PairSlot, tangential) == 56 && offset_of!(PairSlot, torque) == 80);
-    assert!(offset_of!(PairSlot, overlap) == 104);
+    assert!(offset_of!(PairSlot, force) == 8 && offset_of!(PairSlot, torque) == 32);
+    assert!(offset_of!(PairSlot, overlap) == 56 && offset_of!(PairSlot, history) == 64);
+    assert!(offset_of!(PairSlot, tangential) == 88 && size_of::<PairSlot>() == 128);
 };
 
 /// The law of a pair from d = x_i − x_j, v_i − v_j, ω_i + ω_j and the history ξ (updated): the force,
@@ -48,7 +48,7 @@ pub(super) fn pair_law<R: Real>(
 pub(super) fn contact_lanes(
     block: &mut [PairSlot],
     group: &[u32],
-    kin: &[Kinematics],
+    kin: Span<Kinematics>,
     c: &StepInputs,
 ) -> f64 {
     let (mut d, mut rel, mut omega_sum, mut hist) = (V3::zeros(), V3::zeros(), V3::zeros(), V3::zeros());
@@ -88,7 +88,7 @@ pub(super) fn contact_lanes(
 pub(super) unsafe fn contact_lanes_avx2(
     block: &mut [PairSlot],
     group: &[u32],
-    kin: &[Kinematics],
+    kin: Span<Kinematics>,
     c: &StepInputs,
 ) -> f64 {
     use std::arch::x86_64::*;
@@ -114,7 +114,7 @@ pub(super) unsafe fn contact_lanes_avx2(
         let p = &block[group[if l < group.len() { l } else { 0 }] as usize];
         let (a, b) = (&kin[p.i as usize], &kin[p.j as usize]);
         // SAFETY: `Kinematics` and `PairSlot` are `repr(C)` with x followed by v, v by w and `history` by
-        // `force`, so every 4-wide load stays inside its struct; the one for ω starts at v.z.
+        // `tangential`, so every 4-wide load stays inside its struct; the one for ω starts at v.z.
         unsafe {
             let (pa, pb) = (
                 (a as *const Kinematics).cast::<f64>(),
@@ -124,7 +124,7 @@ pub(super) unsafe fn contact_lanes_avx2(
             d[l] = _mm256_sub_pd(load(pa), load(pb));
             rel[l] = _mm256_sub_pd(load(pa.add(3)), load(pb.add(3)));
             omega_sum[l] = _mm256_add_pd(load(pa.add(5)), load(pb.add(5)));
-            hist[l] = load((p as *const PairSlot).cast::<f64>().add(1));
+            hist[l] = load((p as *const PairSlot).cast::<f64>().add(8));
         }
     }
     let mut h = v3(transpose(hist), 0);
@@ -135,25 +135,25 @@ pub(super) unsafe fn contact_lanes_avx2(
         &mut h,
         c,
     );
-    // Each pair's history, force, tangential force, torque and overlap are 13 contiguous f64 (`repr(C)`):
-    // three transposes give them as rows of 4, stored whole, and the overlap alone.
+    // Each pair's force, torque, overlap, history and tangential force are 13 contiguous f64 (`repr(C)`,
+    // f64 words 1 to 13): three transposes give the first 12 as rows of 4, stored whole, and the last alone.
     let rows = [
-        transpose([h.x.0, h.y.0, h.z.0, force.x.0]),
-        transpose([force.y.0, force.z.0, ft.x.0, ft.y.0]),
-        transpose([ft.z.0, tq.x.0, tq.y.0, tq.z.0]),
+        transpose([force.x.0, force.y.0, force.z.0, tq.x.0]),
+        transpose([tq.y.0, tq.z.0, overlap.0, h.x.0]),
+        transpose([h.y.0, h.z.0, ft.x.0, ft.y.0]),
     ];
-    let ov = overlap.to_array();
+    let (ov, ft_z) = (overlap.to_array(), ft.z.to_array());
     let mut max_overlap = 0.0f64;
     for (l, &k) in group.iter().enumerate() {
         let p = &mut block[k as usize];
-        // SAFETY: as the loads above; the three stores cover history, force, tangential and torque.
+        // SAFETY: as the loads above; the three stores cover words 1 to 12 of the 16 of the slot.
         unsafe {
             let base = (p as *mut PairSlot).cast::<f64>().add(1);
             _mm256_storeu_pd(base, rows[0][l]);
             _mm256_storeu_pd(base.add(4), rows[1][l]);
             _mm256_storeu_pd(base.add(8), rows[2][l]);
         }
-        p.overlap = ov[l];
+        p.tangential.z = ft_z[l];
         max_overlap = max_overlap.max(ov[l]);
     }
     max_overlap

@@ -4,7 +4,7 @@
 use super::pair_lanes::contact_lanes;
 #[cfg(target_arch = "x86_64")]
 use super::pair_lanes::contact_lanes_avx2;
-use super::state::StepInputs;
+use super::state::{Span, StepInputs};
 use super::{Kinematics, SleepSlot};
 use crate::sim::neighbor::PairSlot;
 use crate::sim::params::DIAMETER;
@@ -16,8 +16,8 @@ pub(super) const PAIR_CHUNK: usize = 512;
 /// Contact forces of a run of pairs; returns the largest overlap.
 pub(super) fn pair_kernel(
     pairs: &mut [PairSlot],
-    kin: &[Kinematics],
-    sl: &[SleepSlot],
+    kin: Span<Kinematics>,
+    sl: Span<SleepSlot>,
     c: &StepInputs,
 ) -> f64 {
     // Pairs of sleeping grains are skipped only by a build of its own, so the plain loop stays as it was.
@@ -31,8 +31,8 @@ pub(super) fn pair_kernel(
 with_avx2! {
     fn pair_kernel_simd, pair_kernel_avx2 => pair_kernel_body<const SKIP_SLEEPING: bool>(
         pairs: &mut [PairSlot],
-        kin: &[Kinematics],
-        sl: &[SleepSlot],
+        kin: Span<Kinematics>,
+        sl: Span<SleepSlot>,
         c: &StepInputs,
         use_avx2: bool,
     ) -> f64
@@ -46,8 +46,8 @@ with_avx2! {
 #[inline(always)]
 fn pair_kernel_body<const SKIP_SLEEPING: bool>(
     pairs: &mut [PairSlot],
-    kin: &[Kinematics],
-    sl: &[SleepSlot],
+    kin: Span<Kinematics>,
+    sl: Span<SleepSlot>,
     c: &StepInputs,
     use_avx2: bool,
 ) -> f64 {
@@ -164,9 +164,9 @@ mod tests {
             // The dispatched kernel (on a CPU with AVX2: `contact_lanes_avx2` on `Avx4` lanes) and the plain
             // build of the same body with the portable `contact_lanes` on `F4` lanes.
             let mut lanes = e.nlist.pairs.clone();
-            pair_kernel(&mut lanes, &kin, &e.sleepers, &c);
+            pair_kernel(&mut lanes, Span::all(&kin), Span::all(&e.sleepers), &c);
             let mut plain = e.nlist.pairs.clone();
-            pair_kernel_body::<false>(&mut plain, &kin, &e.sleepers, &c, false);
+            pair_kernel_body::<false>(&mut plain, Span::all(&kin), Span::all(&e.sleepers), &c, false);
             assert!(
                 bits(&lanes) == bits(&expected),
                 "lane kernel differs from the scalar law"

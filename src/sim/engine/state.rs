@@ -29,17 +29,25 @@ pub struct Loads {
     pub torque: Vector3<f64>,
 }
 
-/// Contact state of one grain with each wall (indexed by `Wall as usize`).
+/// Contact state of one grain with one wall.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct WallContact {
+    /// Tangential history ξ.
+    pub history: Vector3<f64>,
+    /// Total force of the wall on the grain.
+    pub force: Vector3<f64>,
+    /// Tangential part of `force`.
+    pub tangential: Vector3<f64>,
+    /// Overlap with the wall (0 when not in contact).
+    pub overlap: f64,
+}
+
+/// Contact state of one grain with each wall (indexed by `Wall as usize`), one wall's fields together: a
+/// grain leaning on a plate, as most do, touches that wall's 80 bytes each step, not four scattered arrays.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct WallSlots {
-    /// Tangential history ξ.
-    pub history: [Vector3<f64>; N_WALLS],
-    /// Total force of the wall on the grain.
-    pub force: [Vector3<f64>; N_WALLS],
-    /// Tangential part of `force`.
-    pub tangential: [Vector3<f64>; N_WALLS],
-    /// Overlap with the wall (0 when not in contact).
-    pub overlap: [f64; N_WALLS],
+    /// Per wall.
+    pub wall: [WallContact; N_WALLS],
 }
 
 /// When grains fall asleep and wake (`Engine::set_sleep`).
@@ -152,4 +160,54 @@ pub(in crate::sim) struct StepInputs {
     /// their loads (false when every force must be evaluated: after a list build, or after grains fell
     /// asleep, whose last forces still hold the damping of their last motion).
     pub(in crate::sim) skip_sleeping: bool,
+}
+
+/// A run of per-grain or per-pair items read by their index in the whole array: `items[k]` is item
+/// `base + k`. A thread of the interleaved passes sees only the runs it may read (`interleaved`).
+#[derive(Clone, Copy)]
+pub(in crate::sim) struct Span<'a, T> {
+    pub(in crate::sim) items: &'a [T],
+    pub(in crate::sim) base: usize,
+}
+
+impl<'a, T> Span<'a, T> {
+    /// The whole array.
+    pub(in crate::sim) fn all(items: &'a [T]) -> Self {
+        Span { items, base: 0 }
+    }
+    /// Items `start..end` (indices in the whole array).
+    #[inline(always)]
+    pub(in crate::sim) fn range(&self, start: usize, end: usize) -> &'a [T] {
+        &self.items[start - self.base..end - self.base]
+    }
+}
+
+impl<T> std::ops::Index<usize> for Span<'_, T> {
+    type Output = T;
+    #[inline(always)]
+    fn index(&self, i: usize) -> &T {
+        &self.items[i - self.base]
+    }
+}
+
+/// What the per-grain pass reads of the neighbour list: the pair slots it may read, the rows and the
+/// reverse index.
+#[derive(Clone, Copy)]
+pub(in crate::sim) struct PairsRead<'a> {
+    pub(in crate::sim) slots: Span<'a, PairSlot>,
+    pub(in crate::sim) row_start: &'a [u32],
+    pub(in crate::sim) rev_start: &'a [u32],
+    pub(in crate::sim) rev_pairs: &'a [u32],
+}
+
+impl<'a> PairsRead<'a> {
+    /// Every pair of `nl`.
+    pub(in crate::sim) fn all(nl: &'a crate::sim::neighbor::NeighborList) -> Self {
+        PairsRead {
+            slots: Span::all(&nl.pairs),
+            row_start: &nl.row_start,
+            rev_start: &nl.rev_start,
+            rev_pairs: &nl.rev_pairs,
+        }
+    }
 }

@@ -6,8 +6,7 @@ use rayon::prelude::*;
 
 use super::drift::{DriftConsts, drift_kernel};
 use super::free_flight::MIN_JUMP;
-use super::grain_pass::grain_kernel;
-use super::pairs::{PAIR_CHUNK, pair_kernel};
+use super::grain_pass::{GrainKernel, grain_kernel};
 use super::state::StepInputs;
 use super::{Engine, SleepRule};
 use crate::error::Result;
@@ -59,53 +58,19 @@ impl Engine {
             skip_sleeping: false,
             ..self.step_inputs(update_history)
         };
-        let a = self.pair_forces(&c);
-        let (b, _) = self.grain_pass(&c, false);
+        let (a, b, _) = self.forces(&c, false);
         self.all_pairs = false;
         a.max(b)
     }
 
-    fn pair_forces(&mut self, c: &StepInputs) -> f64 {
-        let kin = &self.kin;
-        let sl = &self.sleepers;
-        let pairs = &mut self.nlist.pairs;
-        match &self.pool {
-            None => pair_kernel(pairs, kin, sl, c),
-            Some(pool) => pool.install(|| {
-                pairs
-                    .par_chunks_mut(PAIR_CHUNK)
-                    .map(|ch| pair_kernel(ch, kin, sl, c))
-                    .reduce(|| 0.0, f64::max)
-            }),
-        }
-    }
-
-    /// Walls, sum of pair forces, gravity; then the closing half-kick if `kick`. Returns the largest
-    /// overlap and whether a sleeping grain woke.
-    fn grain_pass(&mut self, c: &StepInputs, kick: bool) -> (f64, bool) {
-        let nl = &self.nlist;
-        let ext = &self.external;
-        let (kin, loads, walls) = (&mut self.kin, &mut self.loads, &mut self.walls);
-        let sl = &mut self.sleepers;
-        let free = &self.free;
-        let max_or = |a: (f64, bool), b: (f64, bool)| (a.0.max(b.0), a.1 || b.1);
-        // The plain build of the kernel carries none of the sleeping, free-flight and prediction code.
-        let kernel = if c.sleep.is_some() || c.any_free || c.predict {
-            grain_kernel::<true>
+    /// Pair forces, then the per-grain pass (with the closing half-kick if `kick`): the largest pair and
+    /// wall overlaps and whether a sleeping grain woke. The two passes go chunk by chunk of grains
+    /// (`interleaved`), on the engine's threads.
+    fn forces(&mut self, c: &StepInputs, kick: bool) -> (f64, f64, bool) {
+        if self.pool.is_none() {
+            self.interleaved_serial(c, kick)
         } else {
-            grain_kernel::<false>
-        };
-        match &self.pool {
-            None => kernel(0, kin, loads, walls, sl, free, nl, ext, c, kick),
-            Some(pool) => pool.install(|| {
-                kin.par_chunks_mut(GRAIN_CHUNK)
-                    .zip(loads.par_chunks_mut(GRAIN_CHUNK))
-                    .zip(walls.par_chunks_mut(GRAIN_CHUNK))
-                    .zip(sl.par_chunks_mut(GRAIN_CHUNK))
-                    .enumerate()
-                    .map(|(k, (((a, b), w), s))| kernel(k * GRAIN_CHUNK, a, b, w, s, free, nl, ext, c, kick))
-                    .reduce(|| (0.0, false), max_or)
-            }),
+            self.interleaved_parallel(c, kick)
         }
     }
 
@@ -220,8 +185,7 @@ impl Engine {
             }
             self.slept += self.n_asleep as u64;
         }
-        let a = self.pair_forces(&c);
-        let (b, woke) = self.grain_pass(&c, true);
+        let (a, b, woke) = self.forces(&c, true);
         self.all_pairs = false;
         if a.max(b) > self.params.max_overlap || !(a.is_finite() && b.is_finite()) {
             return Err(self.overlap_error());
@@ -255,5 +219,15 @@ impl Engine {
         }
         self.sync_free();
         r
+    }
+}
+
+/// The build of the grain kernel a step needs: the plain one carries none of the sleeping, free-flight and
+/// prediction code.
+pub(super) fn grain_kernel_for(c: &StepInputs) -> GrainKernel {
+    if c.sleep.is_some() || c.any_free || c.predict {
+        grain_kernel::<true>
+    } else {
+        grain_kernel::<false>
     }
 }
