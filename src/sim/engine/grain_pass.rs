@@ -26,7 +26,40 @@ with_avx2! {
         external: &[Vector3<f64>],
         c: &StepInputs,
         kick: bool,
-    ) -> (f64, bool)
+        next_drift: Option<&[Vector3<f64>]>,
+    ) -> GrainOutcome
+}
+
+/// What the per-grain pass of a run of grains found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct GrainOutcome {
+    /// Largest wall overlap.
+    pub(super) max_overlap: f64,
+    /// A sleeping grain woke.
+    pub(super) woke: bool,
+    /// With the next step's drift: its largest squared displacement since the list build, and whether
+    /// the state stayed finite (else 0 and true).
+    pub(super) max_disp_sq: f64,
+    pub(super) finite: bool,
+}
+
+impl GrainOutcome {
+    /// Nothing found.
+    pub(super) const NONE: GrainOutcome = GrainOutcome {
+        max_overlap: 0.0,
+        woke: false,
+        max_disp_sq: 0.0,
+        finite: true,
+    };
+    /// Both runs' findings.
+    pub(super) fn and(self, o: GrainOutcome) -> GrainOutcome {
+        GrainOutcome {
+            max_overlap: self.max_overlap.max(o.max_overlap),
+            woke: self.woke || o.woke,
+            max_disp_sq: self.max_disp_sq.max(o.max_disp_sq),
+            finite: self.finite && o.finite,
+        }
+    }
 }
 
 /// The grain kernel's signature (either build of `WITH_OPTIONS`).
@@ -42,7 +75,8 @@ pub(super) type GrainKernel = fn(
     &[Vector3<f64>],
     &StepInputs,
     bool,
-) -> (f64, bool);
+    Option<&[Vector3<f64>]>,
+) -> GrainOutcome;
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -58,9 +92,11 @@ fn grain_kernel_body<const WITH_OPTIONS: bool>(
     external: &[Vector3<f64>],
     c: &StepInputs,
     kick: bool,
-) -> (f64, bool) {
+    next_drift: Option<&[Vector3<f64>]>,
+) -> GrainOutcome {
     let mut max_overlap = 0.0f64;
     let mut woke = false;
+    let (mut max_disp_sq, mut finite) = (0.0f64, true);
     let half = 0.5 * c.dt;
     let pairs = nl.slots;
     for (k, (((g, load), ws), touched)) in kin
@@ -141,8 +177,22 @@ fn grain_kernel_body<const WITH_OPTIONS: bool>(
             let s = &mut sleepers[k];
             s.quiet = if quiet { s.quiet.saturating_add(1) } else { 0 };
         }
+        if let Some(reference) = next_drift.filter(|_| !WITH_OPTIONS) {
+            // The next step's opening half-kick and drift, as `drift` does them (same operations, same
+            // bits), while the grain is in the cache.
+            half_kick(g, f, t, half, c.planar);
+            g.x += g.v * c.dt;
+            let d2 = (g.x - reference[k]).norm_squared();
+            finite &= d2 <= f64::MAX && g.omega.norm_squared() <= f64::MAX;
+            max_disp_sq = max_disp_sq.max(d2);
+        }
     }
-    (max_overlap, woke)
+    GrainOutcome {
+        max_overlap,
+        woke,
+        max_disp_sq,
+        finite,
+    }
 }
 
 /// v += f (δt/2)/m, ω += τ (δt/2)/I (`half` = δt/2), then the planar model's constraints.

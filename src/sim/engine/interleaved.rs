@@ -12,6 +12,7 @@
 use rayon::prelude::*;
 
 use super::Engine;
+use super::grain_pass::GrainOutcome;
 use super::pairs::pair_kernel;
 use super::state::{PairsRead, Span, StepInputs};
 use super::step::{GRAIN_CHUNK, grain_kernel_for};
@@ -92,19 +93,22 @@ impl<T> Shared<T> {
     }
 }
 
-type Outcome = (f64, f64, bool);
+/// The largest pair overlap and what the grain pass found.
+type Outcome = (f64, GrainOutcome);
+
+const NOTHING: Outcome = (0.0, GrainOutcome::NONE);
 
 fn combine(a: Outcome, b: Outcome) -> Outcome {
-    (a.0.max(b.0), a.1.max(b.1), a.2 || b.2)
+    (a.0.max(b.0), a.1.and(b.1))
 }
 
 impl Engine {
-    /// The interleaved passes on one thread: the largest pair and wall overlaps, and whether a sleeping
-    /// grain woke.
-    pub(super) fn interleaved_serial(&mut self, c: &StepInputs, kick: bool) -> Outcome {
+    /// The interleaved passes on one thread, with the next step's drift if `next_drift` (the plain kernel
+    /// only): the largest pair overlap and what the grain pass found.
+    pub(super) fn interleaved_serial(&mut self, c: &StepInputs, kick: bool, next_drift: bool) -> Outcome {
         let n = self.kin.len();
         let kernel = grain_kernel_for(c);
-        let mut out = (0.0, 0.0, false);
+        let mut out = NOTHING;
         for start in (0..n).step_by(GRAIN_CHUNK) {
             let end = (start + GRAIN_CHUNK).min(n);
             let rows = self.nlist.row_start[start] as usize..self.nlist.row_start[end] as usize;
@@ -114,7 +118,7 @@ impl Engine {
                 Span::all(&self.sleepers),
                 c,
             );
-            let (b, woke) = kernel(
+            let g = kernel(
                 start,
                 &mut self.kin[start..end],
                 &mut self.loads[start..end],
@@ -126,16 +130,17 @@ impl Engine {
                 &self.external,
                 c,
                 kick,
+                next_drift.then(|| &self.nlist.reference[start..end]),
             );
-            out = combine(out, (a, b, woke));
+            out = combine(out, (a, g));
         }
         out
     }
 
     /// The interleaved passes on the engine's threads, one range of grains each, then the held grains.
-    pub(super) fn interleaved_parallel(&mut self, c: &StepInputs, kick: bool) -> Outcome {
+    pub(super) fn interleaved_parallel(&mut self, c: &StepInputs, kick: bool, next_drift: bool) -> Outcome {
         let Some(pool) = self.pool.as_ref() else {
-            return self.interleaved_serial(c, kick);
+            return self.interleaved_serial(c, kick, next_drift);
         };
         let threads = pool.current_num_threads();
         if self.ranges.0 != (self.nlist.builds, threads) {
@@ -148,6 +153,8 @@ impl Engine {
         let kernel = grain_kernel_for(c);
         let nl = &mut self.nlist;
         let (row_start, rev_start, rev_pairs) = (&nl.row_start[..], &nl.rev_start[..], &nl.rev_pairs[..]);
+        let reference = &nl.reference[..];
+        let refs = |a: usize, b: usize| next_drift.then(|| &reference[a..b]);
         let (free, external) = (&self.free, &self.external);
         let pairs = Shared::new(&mut nl.pairs);
         let kin = Shared::new(&mut self.kin);
@@ -160,7 +167,7 @@ impl Engine {
         // `start..reach` and the slots of its rows. `reach` is at most the `held` of any later range, and an
         // earlier range's `reach` is at most this one's `held`, so no thread reads what another writes.
         let first = |r: &ThreadRange| -> Outcome {
-            let mut out = (0.0, 0.0, false);
+            let mut out = NOTHING;
             for start in (r.start..r.end).step_by(GRAIN_CHUNK) {
                 let end = (start + GRAIN_CHUNK).min(r.end);
                 // SAFETY: this range's rows; its grains start..reach, written by no thread while read (above),
@@ -181,12 +188,12 @@ impl Engine {
                 };
                 let lo = start.max(r.held);
                 if lo >= end {
-                    out = combine(out, (a, 0.0, false));
+                    out = combine(out, (a, GrainOutcome::NONE));
                     continue;
                 }
                 // SAFETY: grains lo..end are this range's and not held: no other thread reads them; the
                 // slots read are this range's rows up to this chunk's, written by no other thread.
-                let (b, woke) = unsafe {
+                let g = unsafe {
                     let view = PairsRead {
                         slots: Span {
                             items: pairs.read(row(r.start), row(end)),
@@ -208,20 +215,21 @@ impl Engine {
                         external,
                         c,
                         kick,
+                        refs(lo, end),
                     )
                 };
-                out = combine(out, (a, b, woke));
+                out = combine(out, (a, g));
             }
             out
         };
-        let p1 = pool.install(|| ranges.par_iter().map(first).reduce(|| (0.0, 0.0, false), combine));
+        let p1 = pool.install(|| ranges.par_iter().map(first).reduce(|| NOTHING, combine));
         // Phase 2: the held grains, each range its own; every pair slot is only read now.
         let second = |r: &ThreadRange| -> Outcome {
             if r.held == r.start {
-                return (0.0, 0.0, false);
+                return NOTHING;
             }
             // SAFETY: grains start..held of this range, written by this thread only; no slot is written.
-            let (b, woke) = unsafe {
+            let g = unsafe {
                 let view = PairsRead {
                     slots: Span::all(pairs.read(0, pairs.len)),
                     row_start,
@@ -241,16 +249,12 @@ impl Engine {
                     external,
                     c,
                     kick,
+                    refs(a, h),
                 )
             };
-            (0.0, b, woke)
+            (0.0, g)
         };
-        let p2 = pool.install(|| {
-            ranges
-                .par_iter()
-                .map(second)
-                .reduce(|| (0.0, 0.0, false), combine)
-        });
+        let p2 = pool.install(|| ranges.par_iter().map(second).reduce(|| NOTHING, combine));
         combine(p1, p2)
     }
 }

@@ -67,6 +67,10 @@ pub struct Engine {
     /// The grains of each thread in the interleaved passes, for the list build and thread count they were
     /// made for.
     ranges: ((u64, usize), Vec<interleaved::ThreadRange>),
+    /// The next step's drift, done with the last step's grain pass: its largest squared displacement and
+    /// whether the state stayed finite. Only inside `run`, so no state is ever seen between the two; after
+    /// an error it may hold the drift of the step that was not taken.
+    drifted: Option<(f64, bool)>,
     /// Per grain, bit `w` set while it touches wall `w` (`walls[i].wall[w].overlap > 0`), kept by the grain pass:
     /// the one byte it reads of a grain away from the walls.
     wall_touch: Vec<u8>,
@@ -207,6 +211,7 @@ impl Engine {
             loads,
             wall_touch: walls.iter().map(grain_pass::touched_walls).collect(),
             ranges: ((u64::MAX, 0), Vec::new()),
+            drifted: None,
             walls,
             external: Vec::new(),
             nlist,

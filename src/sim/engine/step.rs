@@ -6,7 +6,7 @@ use rayon::prelude::*;
 
 use super::drift::{DriftConsts, drift_kernel};
 use super::free_flight::MIN_JUMP;
-use super::grain_pass::{GrainKernel, grain_kernel};
+use super::grain_pass::{GrainKernel, GrainOutcome, grain_kernel};
 use super::state::StepInputs;
 use super::{Engine, SleepRule};
 use crate::error::Result;
@@ -67,10 +67,17 @@ impl Engine {
     /// wall overlaps and whether a sleeping grain woke. The two passes go chunk by chunk of grains
     /// (`interleaved`), on the engine's threads.
     fn forces(&mut self, c: &StepInputs, kick: bool) -> (f64, f64, bool) {
+        let (a, g) = self.forces_then_drift(c, kick, false);
+        (a, g.max_overlap, g.woke)
+    }
+
+    /// `forces`, and with `next_drift` the next step's drift in the same pass (its result is what the
+    /// outcome's `max_disp_sq` and `finite` hold).
+    fn forces_then_drift(&mut self, c: &StepInputs, kick: bool, next_drift: bool) -> (f64, GrainOutcome) {
         if self.pool.is_none() {
-            self.interleaved_serial(c, kick)
+            self.interleaved_serial(c, kick, next_drift)
         } else {
-            self.interleaved_parallel(c, kick)
+            self.interleaved_parallel(c, kick, next_drift)
         }
     }
 
@@ -155,14 +162,18 @@ impl Engine {
     /// One velocity-Verlet step. Errors (naming grains, step and time) on a non-finite state or an overlap
     /// above `max_overlap`.
     pub fn step(&mut self) -> Result<()> {
-        let r = self.advance();
+        let r = self.advance(false);
         self.sync_free();
         r
     }
 
     /// One step, leaving free grains' states at their last sync (see `sync_free`).
-    fn advance(&mut self) -> Result<()> {
-        let (max_disp_sq, finite, still_free) = self.drift();
+    /// `more`: another step follows at once, so this one may do its drift (see `drifted`).
+    fn advance(&mut self, more: bool) -> Result<()> {
+        let (max_disp_sq, finite, still_free) = match self.drifted.take() {
+            Some((max_disp_sq, finite)) => (max_disp_sq, finite, 0),
+            None => self.drift(),
+        };
         self.free_steps += still_free as u64;
         self.n_free = still_free;
         self.step += 1;
@@ -185,7 +196,14 @@ impl Engine {
             }
             self.slept += self.n_asleep as u64;
         }
-        let (a, b, woke) = self.forces(&c, true);
+        // The next step's drift goes with this step's grain pass when both take the plain kernels and
+        // nothing happens between them: no sleeping, no free flight, no predicted velocities.
+        let fuse = more && c.sleep.is_none() && !c.any_free && !c.predict && self.n_asleep == 0;
+        let (a, g) = self.forces_then_drift(&c, true, fuse);
+        if fuse {
+            self.drifted = Some((g.max_disp_sq, g.finite));
+        }
+        let (b, woke) = (g.max_overlap, g.woke);
         self.all_pairs = false;
         if a.max(b) > self.params.max_overlap || !(a.is_finite() && b.is_finite()) {
             return Err(self.overlap_error());
@@ -215,7 +233,7 @@ impl Engine {
         }
         let mut r = Ok(());
         while self.step < end && r.is_ok() {
-            r = self.advance();
+            r = self.advance(self.step + 1 < end);
         }
         self.sync_free();
         r
