@@ -139,7 +139,7 @@ impl Engine {
 
     /// The interleaved passes on the engine's threads, one range of grains each, then the held grains.
     pub(super) fn interleaved_parallel(&mut self, c: &StepInputs, kick: bool, next_drift: bool) -> Outcome {
-        let Some(pool) = self.pool.as_ref() else {
+        let Some(pool) = super::workers(&self.pool, self.kin.len(), self.parallel_from) else {
             return self.interleaved_serial(c, kick, next_drift);
         };
         let threads = pool.current_num_threads();
@@ -320,6 +320,8 @@ mod tests {
         let snap = e.snapshot();
         let run = |threads| {
             let mut e = Engine::from_snapshot(params.clone(), &snap, threads).unwrap();
+            // Every thread count takes the parallel passes, few as the grains are.
+            e.parallel_from = 0;
             e.run(3000).unwrap();
             let s = e.snapshot();
             assert!(e.nlist.builds > snap.builds, "the stirred pack rebuilt its list");

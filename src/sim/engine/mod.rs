@@ -79,6 +79,8 @@ pub struct Engine {
     step: u64,
     drive: Drive,
     pool: Option<rayon::ThreadPool>,
+    /// Grains per thread from which a step uses the pool (`MIN_GRAINS_PER_THREAD`; tests lower it).
+    parallel_from: usize,
     scratch: Vec<Vector3<f64>>,
     damping: f64,
     /// Step before which the current contact-free flight is known to last (see [`Engine::run`]).
@@ -106,6 +108,17 @@ pub struct Engine {
     /// The label of the grain held at each index: the index it had when the engine was made, until
     /// [`Engine::renumber_in_space`] reorders the grains in memory.
     labels: Vec<u32>,
+}
+
+/// Grains per thread below which a step runs on one thread even when the engine has several: a step of a
+/// few hundred grains takes tens of microseconds, about what the threads' joins cost, so two threads ran
+/// N = 546 2–5× slower than one and N = 2132 0.4–1.1× as fast; from N ≈ 8000 on they pay
+/// (docs/performance.md, "Speed against size"). The bits are the same either way.
+pub const MIN_GRAINS_PER_THREAD: usize = 2048;
+
+/// `pool` if `n` grains are enough for its threads (`Engine::workers`, for callers that borrow other fields).
+fn workers(pool: &Option<rayon::ThreadPool>, n: usize, from: usize) -> Option<&rayon::ThreadPool> {
+    pool.as_ref().filter(|p| n >= from * p.current_num_threads())
 }
 
 /// Largest overlap initial positions may have [d]: a pack restored from a static state overlaps by ~1e-4.
@@ -218,6 +231,7 @@ impl Engine {
             step,
             drive,
             pool: make_pool(threads)?,
+            parallel_from: MIN_GRAINS_PER_THREAD,
             scratch: Vec::with_capacity(n),
             damping: 0.0,
             free_until: 0,
@@ -270,6 +284,11 @@ impl Engine {
         e.labels = labels;
         *self = e;
         Ok(())
+    }
+
+    /// The thread pool a step uses: the engine's, when the cell has grains enough for its threads.
+    fn workers(&self) -> Option<&rayon::ThreadPool> {
+        workers(&self.pool, self.kin.len(), self.parallel_from)
     }
 
     /// The label of the grain held at each index (see [`Engine::renumber_in_space`]).

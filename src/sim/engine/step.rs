@@ -74,7 +74,7 @@ impl Engine {
     /// `forces`, and with `next_drift` the next step's drift in the same pass (its result is what the
     /// outcome's `max_disp_sq` and `finite` hold).
     fn forces_then_drift(&mut self, c: &StepInputs, kick: bool, next_drift: bool) -> (f64, GrainOutcome) {
-        if self.pool.is_none() {
+        if self.workers().is_none() {
             self.interleaved_serial(c, kick, next_drift)
         } else {
             self.interleaved_parallel(c, kick, next_drift)
@@ -86,6 +86,7 @@ impl Engine {
         let dt = self.params.dt;
         let planar = self.params.model == Model::Planar;
         let refs = &self.nlist.reference;
+        let pool = super::workers(&self.pool, self.kin.len(), self.parallel_from);
         let (kin, loads, sl) = (&mut self.kin, &self.loads, &self.sleepers);
         let max_pair = |a: (f64, bool, usize), b: (f64, bool, usize)| (a.0.max(b.0), a.1 && b.1, a.2 + b.2);
         let free = &mut self.free;
@@ -103,7 +104,7 @@ impl Engine {
         } else {
             drift_kernel::<false>
         };
-        match &self.pool {
+        match pool {
             None => kernel(kin, loads, refs, sl, free, &d),
             Some(pool) => pool.install(|| {
                 kin.par_chunks_mut(GRAIN_CHUNK)
