@@ -1,5 +1,6 @@
 //! The opening half-kick and drift of every grain, with the list's displacement test and the end of
-//! free-flight windows.
+//! free-flight windows: a step's own pass when grains sleep, fly free or predict velocities, or when it
+//! starts a call of `Engine::run` (else the last step's grain pass did it).
 
 use nalgebra::Vector3;
 

@@ -1,5 +1,6 @@
 //! The per-grain pass: wall contacts, the fixed-order sum of the grain's pair forces, gravity and
-//! external force, then the closing half-kick; the sleep, free-flight and prediction code is in the `WITH_OPTIONS` build only.
+//! external force, then the closing half-kick and, inside `Engine::run`, the next step's drift; the sleep,
+//! free-flight and prediction code is in the `WITH_OPTIONS` build only.
 
 use nalgebra::Vector3;
 

@@ -1,5 +1,6 @@
-//! The velocity-Verlet step: half-kick and drift (`drift`), a list build when due, pair forces (`pairs`),
-//! the per-grain pass with the closing half-kick (`grain_pass`), and the sleep bookkeeping around them.
+//! The velocity-Verlet step: half-kick and drift (`drift`, or done by the last step's grain pass), a list
+//! build when due, pair forces (`pairs`) and the per-grain pass with the closing half-kick (`grain_pass`)
+//! interleaved by chunks of grains (`interleaved`), and the sleep bookkeeping around them.
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
