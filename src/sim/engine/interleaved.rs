@@ -163,6 +163,26 @@ impl Engine {
         let touch = Shared::new(&mut self.wall_touch);
         let sleepers = Shared::new(&mut self.sleepers);
         let row = |i: usize| row_start[i] as usize;
+        // The grain pass over grains a..b, reading pair slots first..last. Each call below states why no
+        // other thread reads or writes those grains, or writes those slots, while it runs.
+        let grains = |a: usize, b: usize, first: usize, last: usize| {
+            // SAFETY: by the callers' statements.
+            unsafe {
+                let slots = Span {
+                    items: pairs.read(first, last),
+                    base: first,
+                };
+                let view = PairsRead {
+                    slots,
+                    row_start,
+                    rev_start,
+                    rev_pairs,
+                };
+                let (k, l, w) = (kin.write(a, b), loads.write(a, b), walls.write(a, b));
+                let (t, s) = (touch.write(a, b), sleepers.write(a, b));
+                kernel(a, k, l, w, t, s, free, view, external, c, kick, refs(a, b))
+            }
+        };
         // Phase 1. A range writes the pair slots of its rows and the grains `held..end`, and reads the grains
         // `start..reach` and the slots of its rows. `reach` is at most the `held` of any later range, and an
         // earlier range's `reach` is at most this one's `held`, so no thread reads what another writes.
@@ -174,85 +194,36 @@ impl Engine {
                 // and by this one only after the views end.
                 let a = unsafe {
                     let (k, s) = (kin.read(r.start, r.reach), sleepers.read(r.start, r.reach));
-                    let (kin, sl) = (
-                        Span {
-                            items: k,
-                            base: r.start,
-                        },
-                        Span {
-                            items: s,
-                            base: r.start,
-                        },
-                    );
+                    let kin = Span {
+                        items: k,
+                        base: r.start,
+                    };
+                    let sl = Span {
+                        items: s,
+                        base: r.start,
+                    };
                     pair_kernel(pairs.write(row(start), row(end)), kin, sl, c)
                 };
                 let lo = start.max(r.held);
-                if lo >= end {
-                    out = combine(out, (a, GrainOutcome::NONE));
-                    continue;
-                }
-                // SAFETY: grains lo..end are this range's and not held: no other thread reads them; the
-                // slots read are this range's rows up to this chunk's, written by no other thread.
-                let g = unsafe {
-                    let view = PairsRead {
-                        slots: Span {
-                            items: pairs.read(row(r.start), row(end)),
-                            base: row(r.start),
-                        },
-                        row_start,
-                        rev_start,
-                        rev_pairs,
-                    };
-                    kernel(
-                        lo,
-                        kin.write(lo, end),
-                        loads.write(lo, end),
-                        walls.write(lo, end),
-                        touch.write(lo, end),
-                        sleepers.write(lo, end),
-                        free,
-                        view,
-                        external,
-                        c,
-                        kick,
-                        refs(lo, end),
-                    )
+                // Grains lo..end are this range's and not held: no other thread reads them; the slots read
+                // are this range's rows up to this chunk's, written by no other thread.
+                let g = if lo < end {
+                    grains(lo, end, row(r.start), row(end))
+                } else {
+                    GrainOutcome::NONE
                 };
                 out = combine(out, (a, g));
             }
             out
         };
         let p1 = pool.install(|| ranges.par_iter().map(first).reduce(|| NOTHING, combine));
-        // Phase 2: the held grains, each range its own; every pair slot is only read now.
+        // Phase 2: the held grains start..held of each range, written by its thread only; every pair slot
+        // is only read now.
         let second = |r: &ThreadRange| -> Outcome {
             if r.held == r.start {
                 return NOTHING;
             }
-            // SAFETY: grains start..held of this range, written by this thread only; no slot is written.
-            let g = unsafe {
-                let view = PairsRead {
-                    slots: Span::all(pairs.read(0, pairs.len)),
-                    row_start,
-                    rev_start,
-                    rev_pairs,
-                };
-                let (a, h) = (r.start, r.held);
-                kernel(
-                    a,
-                    kin.write(a, h),
-                    loads.write(a, h),
-                    walls.write(a, h),
-                    touch.write(a, h),
-                    sleepers.write(a, h),
-                    free,
-                    view,
-                    external,
-                    c,
-                    kick,
-                    refs(a, h),
-                )
-            };
-            (0.0, g)
+            (0.0, grains(r.start, r.held, 0, pairs.len))
         };
         let p2 = pool.install(|| ranges.par_iter().map(second).reduce(|| NOTHING, combine));
         combine(p1, p2)
