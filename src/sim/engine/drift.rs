@@ -66,16 +66,37 @@ fn drift_kernel_body<const WITH_OPTIONS: bool>(
             (g.x, g.v) = f.at(d.step, dt, d.gravity);
             f.until = 0;
         }
-        half_kick(g, l.force, l.torque, half, planar);
-        g.x += g.v * dt;
+        kick_and_drift(g, l.force, l.torque, half, dt, planar);
         if WITH_OPTIONS && d.predict {
             // The forces see v_{n+1/2} + (δt/2) a_n, an O(δt²) estimate of v_{n+1}.
             half_kick(g, l.force, l.torque, half, planar);
         }
-        let d2 = (g.x - r).norm_squared();
-        // NaN fails every comparison: `d2 <= f64::MAX` is false for NaN and infinity.
-        finite &= d2 <= f64::MAX && g.omega.norm_squared() <= f64::MAX;
-        max_sq = max_sq.max(d2);
+        displacement_test(g, r, &mut max_sq, &mut finite);
     }
     (max_sq, finite, still_free)
+}
+
+/// The opening half-kick with the last force `f` and torque `t` (`half` = δt/2), then x += v δt: the drift
+/// of one grain, here and in the grain pass that does the next step's drift (the same operations).
+#[inline(always)]
+pub(super) fn kick_and_drift(
+    g: &mut Kinematics,
+    f: Vector3<f64>,
+    t: Vector3<f64>,
+    half: f64,
+    dt: f64,
+    planar: bool,
+) {
+    half_kick(g, f, t, half, planar);
+    g.x += g.v * dt;
+}
+
+/// The list's displacement test of a drifted grain against its place `r` at the last build: the largest
+/// squared displacement so far, and whether the state stayed finite.
+#[inline(always)]
+pub(super) fn displacement_test(g: &Kinematics, r: &Vector3<f64>, max_sq: &mut f64, finite: &mut bool) {
+    let d2 = (g.x - r).norm_squared();
+    // NaN fails every comparison: `d2 <= f64::MAX` is false for NaN and infinity.
+    *finite &= d2 <= f64::MAX && g.omega.norm_squared() <= f64::MAX;
+    *max_sq = max_sq.max(d2);
 }

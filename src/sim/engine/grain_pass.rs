@@ -4,6 +4,7 @@
 
 use nalgebra::Vector3;
 
+use super::drift::{displacement_test, kick_and_drift};
 use super::free_flight::FreeSlot;
 use super::state::{PairsRead, StepInputs};
 use super::{Kinematics, Loads, SleepSlot, WallContact, WallSlots};
@@ -181,11 +182,8 @@ fn grain_kernel_body<const WITH_OPTIONS: bool>(
         if let Some(reference) = next_drift.filter(|_| !WITH_OPTIONS) {
             // The next step's opening half-kick and drift, as `drift` does them (same operations, same
             // bits), while the grain is in the cache.
-            half_kick(g, f, t, half, c.planar);
-            g.x += g.v * c.dt;
-            let d2 = (g.x - reference[k]).norm_squared();
-            finite &= d2 <= f64::MAX && g.omega.norm_squared() <= f64::MAX;
-            max_disp_sq = max_disp_sq.max(d2);
+            kick_and_drift(g, f, t, half, c.dt, c.planar);
+            displacement_test(g, &reference[k], &mut max_disp_sq, &mut finite);
         }
     }
     GrainOutcome {

@@ -61,7 +61,7 @@ struct Shared<T> {
     len: usize,
 }
 
-// SAFETY: the threads touch disjoint parts for writing (see `interleaved_parallel`).
+// SAFETY: the threads touch disjoint parts for writing (see `Engine::interleaved`).
 unsafe impl<T: Send> Send for Shared<T> {}
 unsafe impl<T: Send> Sync for Shared<T> {}
 
@@ -105,7 +105,7 @@ fn combine(a: Outcome, b: Outcome) -> Outcome {
 impl Engine {
     /// The interleaved passes on one thread, with the next step's drift if `next_drift` (the plain kernel
     /// only): the largest pair overlap and what the grain pass found.
-    pub(super) fn interleaved_serial(&mut self, c: &StepInputs, kick: bool, next_drift: bool) -> Outcome {
+    fn interleaved_serial(&mut self, c: &StepInputs, kick: bool, next_drift: bool) -> Outcome {
         let n = self.kin.len();
         let kernel = grain_kernel_for(c);
         let mut out = NOTHING;
@@ -137,8 +137,9 @@ impl Engine {
         out
     }
 
-    /// The interleaved passes on the engine's threads, one range of grains each, then the held grains.
-    pub(super) fn interleaved_parallel(&mut self, c: &StepInputs, kick: bool, next_drift: bool) -> Outcome {
+    /// The interleaved passes on the engine's threads, one range of grains each, then the held grains; on
+    /// one thread when the engine has one or the cell too few grains for its threads (`workers`).
+    pub(super) fn interleaved(&mut self, c: &StepInputs, kick: bool, next_drift: bool) -> Outcome {
         let Some(pool) = super::workers(&self.pool, self.kin.len(), self.parallel_from) else {
             return self.interleaved_serial(c, kick, next_drift);
         };

@@ -116,7 +116,8 @@ pub struct Engine {
 /// (docs/performance.md, "Speed against size"). The bits are the same either way.
 pub const MIN_GRAINS_PER_THREAD: usize = 2048;
 
-/// `pool` if `n` grains are enough for its threads (`Engine::workers`, for callers that borrow other fields).
+/// The thread pool a step over `n` grains uses: the engine's `pool`, when `n` is at least `from` grains per
+/// thread (a free function, so callers can hold other fields of the engine meanwhile).
 fn workers(pool: &Option<rayon::ThreadPool>, n: usize, from: usize) -> Option<&rayon::ThreadPool> {
     pool.as_ref().filter(|p| n >= from * p.current_num_threads())
 }
@@ -284,11 +285,6 @@ impl Engine {
         e.labels = labels;
         *self = e;
         Ok(())
-    }
-
-    /// The thread pool a step uses: the engine's, when the cell has grains enough for its threads.
-    fn workers(&self) -> Option<&rayon::ThreadPool> {
-        workers(&self.pool, self.kin.len(), self.parallel_from)
     }
 
     /// The label of the grain held at each index (see [`Engine::renumber_in_space`]).

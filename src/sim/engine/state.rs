@@ -162,6 +162,13 @@ pub(in crate::sim) struct StepInputs {
     pub(in crate::sim) skip_sleeping: bool,
 }
 
+impl StepInputs {
+    /// The plain kernels do this step: no sleeping, no free flight, no predicted velocities.
+    pub(in crate::sim) fn plain(&self) -> bool {
+        self.sleep.is_none() && !self.any_free && !self.predict
+    }
+}
+
 /// A run of per-grain or per-pair items read by their index in the whole array: `items[k]` is item
 /// `base + k`. A thread of the interleaved passes sees only the runs it may read (`interleaved`).
 #[derive(Clone, Copy)]

@@ -75,11 +75,7 @@ impl Engine {
     /// `forces`, and with `next_drift` the next step's drift in the same pass (its result is what the
     /// outcome's `max_disp_sq` and `finite` hold).
     fn forces_then_drift(&mut self, c: &StepInputs, kick: bool, next_drift: bool) -> (f64, GrainOutcome) {
-        if self.workers().is_none() {
-            self.interleaved_serial(c, kick, next_drift)
-        } else {
-            self.interleaved_parallel(c, kick, next_drift)
-        }
+        self.interleaved(c, kick, next_drift)
     }
 
     /// Returns the largest squared displacement, whether the state is finite, and the grains still free.
@@ -199,8 +195,8 @@ impl Engine {
             self.slept += self.n_asleep as u64;
         }
         // The next step's drift goes with this step's grain pass when both take the plain kernels and
-        // nothing happens between them: no sleeping, no free flight, no predicted velocities.
-        let fuse = more && c.sleep.is_none() && !c.any_free && !c.predict && self.n_asleep == 0;
+        // nothing happens between them.
+        let fuse = more && c.plain() && self.n_asleep == 0;
         let (a, g) = self.forces_then_drift(&c, true, fuse);
         if fuse {
             self.drifted = Some((g.max_disp_sq, g.finite));
@@ -245,9 +241,9 @@ impl Engine {
 /// The build of the grain kernel a step needs: the plain one carries none of the sleeping, free-flight and
 /// prediction code.
 pub(super) fn grain_kernel_for(c: &StepInputs) -> GrainKernel {
-    if c.sleep.is_some() || c.any_free || c.predict {
-        grain_kernel::<true>
-    } else {
+    if c.plain() {
         grain_kernel::<false>
+    } else {
+        grain_kernel::<true>
     }
 }
