@@ -36,6 +36,27 @@ pub fn tmp_path(path: &Path) -> PathBuf {
     path.with_file_name(name)
 }
 
+/// Removes the temporary files `<path>.<pid>.tmp` that writers of `path` left when they were killed before
+/// their rename (the caller holds the directory's lock, so no writer of `path` is alive).
+pub fn remove_stale_tmps(path: &Path) {
+    let (Some(dir), Some(name)) = (path.parent(), path.file_name().and_then(|n| n.to_str())) else {
+        return;
+    };
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let prefix = format!("{name}.");
+    for e in entries.flatten() {
+        let file = e.file_name();
+        let pid = file
+            .to_str()
+            .and_then(|f| f.strip_prefix(&prefix)?.strip_suffix(".tmp"));
+        if pid.is_some_and(|p| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit())) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
 /// Every run directory (one holding taps.parquet) under `root`, sorted; an error when there is none.
 pub fn find_runs(root: &Path) -> Result<Vec<PathBuf>> {
     let out = dirs_holding(root, schema::TAPS_FILE)?;
@@ -205,6 +226,38 @@ pub fn hive_keys(dir: &Path) -> Result<HiveKeys> {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn stale_temporary_files_of_one_file_are_removed_and_nothing_else() {
+        let dir = std::env::temp_dir().join(format!("tapas-stale-tmps-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let names = [
+            "contacts.parquet.12345.tmp",
+            "contacts.parquet.7.tmp",
+            "contacts.parquet",
+            "contacts.parquet.x1.tmp",
+            "configs.parquet.12345.tmp",
+        ];
+        for n in names {
+            std::fs::write(dir.join(n), b"x").unwrap();
+        }
+        remove_stale_tmps(&dir.join("contacts.parquet"));
+        let mut left: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        left.sort();
+        assert_eq!(
+            left,
+            [
+                "configs.parquet.12345.tmp",
+                "contacts.parquet",
+                "contacts.parquet.x1.tmp"
+            ]
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     use super::*;
 
     #[test]

@@ -13,7 +13,7 @@ use std::time::Instant;
 use crate::error::{Error, Result};
 use crate::io::lock::{Access, LOCK_FILE, lock_dir};
 use crate::io::parquet::{merge_parts, write_table};
-use crate::io::run_dir::{RUN_TOML, atomic_write, tmp_path};
+use crate::io::run_dir::{RUN_TOML, atomic_write, remove_stale_tmps};
 use crate::io::schema::{
     self, CONFIGS_FILE, CONTACTS_FILE, ContactRow, TAPS_FILE, TapRow, configs_batch, contacts_batch,
     metadata, taps_batch, wall,
@@ -467,7 +467,8 @@ fn finish(dir: &Path, cfg: &RunConfig) -> Result<()> {
                 what: "part missing: the run is incomplete (resume it with `tapas simulate --resume`)".into(),
             });
         }
-        let _ = std::fs::remove_file(tmp_path(&dir.join(file)));
+        // A writer killed during an earlier merge left its own `<file>.<pid>.tmp`.
+        remove_stale_tmps(&dir.join(file));
         merge_parts(
             &parts,
             &dir.join(file),
@@ -476,6 +477,8 @@ fn finish(dir: &Path, cfg: &RunConfig) -> Result<()> {
             ROWS_PER_GROUP,
         )?;
     }
+    // And of the checkpoint, which every tap rewrites.
+    remove_stale_tmps(&dir.join(CHECKPOINT_FILE));
     let parts = dir.join(PARTS_DIR);
     std::fs::remove_dir_all(&parts).map_err(|e| Error::io(&parts, e))?;
     Ok(())
