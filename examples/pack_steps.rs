@@ -72,6 +72,7 @@ fn main() -> Result<()> {
         let t = TapConfig::default();
         e.start_tap(t.amplitude(TAP_GAMMA), t.omega());
     }
+    let builds0 = e.rebuilds();
     let (c0, t0) = (
         cputime::process_seconds().unwrap_or(0.0),
         std::time::Instant::now(),
@@ -81,10 +82,12 @@ fn main() -> Result<()> {
     let wall = t0.elapsed().as_secs_f64();
     let n = e.len() as f64;
     println!(
-        "N = {} pairs = {} steps = {steps} threads = {threads} cpu = {cpu:.3} s wall = {wall:.3} s  \
+        "N = {} pairs = {} touching = {} builds = {} steps = {steps} threads = {threads} cpu = {cpu:.3} s wall = {wall:.3} s  \
          {:.3e} p-steps/CPU s  {:.3e} p-steps/wall s  hash {:016x}",
         e.len(),
         e.pairs().len(),
+        e.pairs().iter().filter(|p| p.overlap > 0.0).count(),
+        e.rebuilds() - builds0,
         n * steps as f64 / cpu,
         n * steps as f64 / wall,
         state_hash(&e.snapshot_by_label())

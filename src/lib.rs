@@ -6,6 +6,7 @@ pub mod analysis;
 pub mod cli;
 pub mod ensemble;
 pub mod error;
+pub mod huge_pages;
 pub mod interop;
 pub mod io;
 pub mod perf;
@@ -15,3 +16,7 @@ pub mod run;
 pub mod sim;
 
 pub use error::{Error, Result};
+
+/// Large blocks on transparent huge pages, for every program built on the library (`huge_pages`).
+#[global_allocator]
+static ALLOCATOR: huge_pages::HugePageAlloc = huge_pages::HugePageAlloc;
