@@ -237,7 +237,7 @@ pub(super) fn run_bench_lammps(a: &BenchLammpsArgs) -> anyhow::Result<()> {
 }
 
 pub(super) fn run_bench_sizes(a: &BenchSizesArgs) -> anyhow::Result<()> {
-    use crate::perf::bench_sizes::{Options, SIZES, figure_series, measure, table};
+    use crate::perf::bench_sizes::{Options, SIZES, best_table, figure_series, measure, table};
     use crate::perf::lammps_steps::Phase;
     let cases: Vec<_> = if a.sizes.is_empty() {
         SIZES.to_vec()
@@ -283,12 +283,14 @@ pub(super) fn run_bench_sizes(a: &BenchSizesArgs) -> anyhow::Result<()> {
     let figure = crate::plot::bench::scaling_figure(&figure_series(&measured), &a.dir, "bench-sizes")?;
     let text = format!(
         "{}\n{} steps per segment (short ones repeated to about {} s), {} repetitions, ranges over them; tapas from \
-         the settled pack's snapshot, LAMMPS `run` after `read_data` of the same pack (its Loop time). Figure: {}.\n",
+         the settled pack's snapshot, LAMMPS `run` after `read_data` of the same pack (its Loop time). Figure: {}.\n\n\
+         The fastest repetition of each (another tenant of the machine only slows a timing down):\n\n{}",
         table(&measured),
         o.steps,
         o.seconds,
         o.reps,
-        figure[0].display()
+        figure[0].display(),
+        best_table(&measured)
     );
     print_and_save(&text, a.out.as_deref())
 }

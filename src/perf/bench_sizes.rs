@@ -423,6 +423,61 @@ pub fn table(measured: &[Measured]) -> String {
     s
 }
 
+/// The fastest of the repetitions of `code` on `threads` threads in `phase` (per CPU s on one thread, per
+/// wall s on more; NaN if none).
+fn best(m: &Measured, code: &str, phase: Phase, threads: usize) -> f64 {
+    let rate = |t: &Timing| {
+        if threads == 1 {
+            t.per_cpu_s()
+        } else {
+            t.per_wall_s()
+        }
+    };
+    range(pick(m, code, phase, threads).map(rate)).1
+}
+
+/// The table of the fastest repetition of each code (Markdown). Another tenant of the machine can only slow
+/// a timing down, so the fastest of several is the closest to what the code itself does; the ratios are of
+/// those fastest (not paired).
+pub fn best_table(measured: &[Measured]) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::from(
+        "| N | phase | tapas, 1 thread [10⁶ p-steps/CPU s] | tapas, 2 threads [10⁶ p-steps/wall s] | 2-thread speedup | \
+         LAMMPS [10⁶ p-steps/s] | tapas ÷ LAMMPS | tapas ÷ tapas at the smallest N |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    let cell = |x: f64, digits: usize| {
+        if x.is_nan() {
+            "–".to_string()
+        } else {
+            format!("{x:.digits$}")
+        }
+    };
+    for m in measured {
+        for phase in [Phase::Rest, Phase::Tap] {
+            let one = best(m, "tapas", phase, 1);
+            if one.is_nan() {
+                continue;
+            }
+            let two = best(m, "tapas", phase, 2);
+            let lmp = best(m, "LAMMPS", phase, 1);
+            let first = measured.first().map_or(f64::NAN, |f| best(f, "tapas", phase, 1));
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {} |",
+                m.case.n(),
+                phase.label(),
+                cell(one / 1e6, 2),
+                cell(two / 1e6, 2),
+                cell(two / one, 2),
+                cell(lmp / 1e6, 2),
+                cell(one / lmp, 2),
+                cell(one / first, 2)
+            );
+        }
+    }
+    s
+}
+
 /// The figure's series: tapas on each thread count and LAMMPS, per phase.
 pub fn figure_series(measured: &[Measured]) -> Vec<crate::plot::bench::RateSeries> {
     let mut out = Vec::new();
@@ -497,7 +552,7 @@ mod tests {
                 timing("LAMMPS", 1, 2.0),
             ],
         };
-        let t = table(&[m]);
+        let t = table(std::slice::from_ref(&m));
         let row = t.lines().nth(2).unwrap();
         // 1 thread 8.00–10.00; 2 threads 12.50–20.00 per wall s; speedups 2.00 and 1.5625; LAMMPS 5.00;
         // ratios 2.00 and 1.60; against itself 1.00.
@@ -506,6 +561,21 @@ mod tests {
             "| 546 | 27.3 | 20 | rest | 8.00–10.00 | – | 12.50–20.00 | 1.56–2.00 | 5.00–5.00 | 1.60–2.00 | 1.00–1.00 |"
         );
         assert_eq!(t.lines().count(), 3, "{t}");
+        // The fastest of each: 1e7, 2e7 per wall s (speedup 2.00), LAMMPS 5e6 (2.00×), itself 1.00.
+        let b = best_table(std::slice::from_ref(&m));
+        assert_eq!(
+            b.lines().nth(2).unwrap(),
+            "| 546 | rest | 10.00 | 20.00 | 2.00 | 5.00 | 2.00 | 1.00 |"
+        );
+        // A second, slower size: 1 thread at best 4e6, so 0.40 of the smallest; no 2-thread or LAMMPS timing.
+        let mut wide = m.clone();
+        wide.case = SIZES[3];
+        wide.timings = vec![timing("tapas", 1, 2.5), timing("tapas", 1, 5.0)];
+        let b = best_table(&[m, wide]);
+        assert_eq!(
+            b.lines().nth(3).unwrap(),
+            "| 38376 | rest | 4.00 | – | – | – | – | 0.40 |"
+        );
     }
 
     #[test]
