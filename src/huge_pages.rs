@@ -1,6 +1,6 @@
 //! The process's allocator: the system's, with every allocation of 4 MiB or more advised onto transparent
 //! huge pages (Linux `madvise(MADV_HUGEPAGE)`), so a wide cell's arrays cost a TLB entry per 2 MiB and not
-//! per 4 KiB (docs/performance.md, "Huge pages").
+//! per 4 KiB (docs/performance.md, "Huge pages, and what this machine's memory gives one process").
 //!
 //! Linux's default THP mode (`madvise`) gives huge pages only to memory that asks; the engine's per-grain
 //! and per-pair arrays at N ≳ 8000 are several MiB each and are swept every step, which on a virtual machine
