@@ -152,8 +152,14 @@ fn grain_kernel_body<const WITH_OPTIONS: bool>(
         let (f, t) = (acc.0, acc.1);
         max_overlap = acc.2;
         let (f_old, t_old) = (load.force, load.torque);
-        load.force = f;
-        load.torque = t;
+        if WITH_OPTIONS || next_drift.is_none() {
+            // With the next step's drift fused (the plain kernel only), nothing reads a load before the
+            // next grain pass writes it again: the drift is done, and prediction and sleep, the only other
+            // readers in a step, are off. The last step of `Engine::run` is not fused, so the loads between
+            // runs, in snapshots and diagnostics, are always the last step's.
+            load.force = f;
+            load.torque = t;
+        }
         // A grain asleep at the drift got no predicted half-kick.
         let mut predicted = WITH_OPTIONS && c.predict;
         if let Some(rule) = c.sleep.as_ref().filter(|_| WITH_OPTIONS && sleepers[k].asleep) {
