@@ -276,8 +276,8 @@ mod tests {
         assert!(r.iter().all(|r| r.held == r.start && r.reach == r.end), "{r:?}");
     }
 
-    #[test]
-    fn interleaved_passes_give_the_same_bits_on_any_number_of_threads() {
+    /// A landed pour of 260 grains, stirred so that contacts open and close and the list is rebuilt.
+    fn stirred() -> (Params, crate::sim::engine::Snapshot) {
         let params = Params {
             width: 12.3,
             ..Params::default()
@@ -289,7 +289,33 @@ mod tests {
             let s = (i as f64 * 0.618).fract() - 0.5;
             e.set_velocity(i, Vector3::new(4.0 * s, 0.0, -2.0 * s));
         }
-        let snap = e.snapshot();
+        (params, e.snapshot())
+    }
+
+    #[test]
+    fn a_run_leaves_the_bits_of_as_many_single_steps() {
+        // `run` fuses each step's drift into the step before and stores no loads in a fused step; `step`
+        // does neither. The states, loads included, are the same bits after every run (a grain pass that
+        // stored no loads in the plain kernel at all fails here).
+        let (params, snap) = stirred();
+        let mut fused = Engine::from_snapshot(params.clone(), &snap, 1).unwrap();
+        let mut single = Engine::from_snapshot(params, &snap, 1).unwrap();
+        for n in [1, 2, 700, 2300] {
+            fused.run(n).unwrap();
+            for _ in 0..n {
+                single.step().unwrap();
+            }
+            assert!(fused.snapshot() == single.snapshot(), "after a run of {n}");
+        }
+        assert!(
+            single.nlist.builds > snap.builds,
+            "the stirred pack rebuilt its list"
+        );
+    }
+
+    #[test]
+    fn interleaved_passes_give_the_same_bits_on_any_number_of_threads() {
+        let (params, snap) = stirred();
         let run = |threads| {
             let mut e = Engine::from_snapshot(params.clone(), &snap, threads).unwrap();
             // Every thread count takes the parallel passes, few as the grains are.
