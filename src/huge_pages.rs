@@ -100,15 +100,14 @@ mod tests {
     #[cfg(target_os = "linux")]
     #[test]
     fn a_large_vector_lies_in_a_mapping_advised_for_huge_pages() {
-        let Ok(smaps) = std::fs::read_to_string("/proc/self/smaps") else {
-            return; // no procfs: nothing to read the advice back from
-        };
         if !std::path::Path::new("/sys/kernel/mm/transparent_hugepage").exists() {
             return; // a kernel without THP ignores the advice
         }
         let v: Vec<u8> = Vec::with_capacity(16 << 20);
         let addr = v.as_ptr() as usize + (8 << 20);
-        let smaps = std::fs::read_to_string("/proc/self/smaps").unwrap_or(smaps);
+        let Ok(smaps) = std::fs::read_to_string("/proc/self/smaps") else {
+            return; // no procfs: nothing to read the advice back from
+        };
         let mut inside = false;
         let mut flags = None;
         for line in smaps.lines() {

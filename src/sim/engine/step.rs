@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use super::drift::{DriftConsts, drift_kernel};
 use super::free_flight::MIN_JUMP;
-use super::grain_pass::{GrainKernel, GrainOutcome, grain_kernel};
+use super::grain_pass::{GrainKernel, grain_kernel};
 use super::state::StepInputs;
 use super::{Engine, SleepRule};
 use crate::error::Result;
@@ -68,14 +68,8 @@ impl Engine {
     /// wall overlaps and whether a sleeping grain woke. The two passes go chunk by chunk of grains
     /// (`interleaved`), on the engine's threads.
     fn forces(&mut self, c: &StepInputs, kick: bool) -> (f64, f64, bool) {
-        let (a, g) = self.forces_then_drift(c, kick, false);
+        let (a, g) = self.interleaved(c, kick, false);
         (a, g.max_overlap, g.woke)
-    }
-
-    /// `forces`, and with `next_drift` the next step's drift in the same pass (its result is what the
-    /// outcome's `max_disp_sq` and `finite` hold).
-    fn forces_then_drift(&mut self, c: &StepInputs, kick: bool, next_drift: bool) -> (f64, GrainOutcome) {
-        self.interleaved(c, kick, next_drift)
     }
 
     /// Returns the largest squared displacement, whether the state is finite, and the grains still free.
@@ -197,7 +191,9 @@ impl Engine {
         // The next step's drift goes with this step's grain pass when both take the plain kernels and
         // nothing happens between them.
         let fuse = more && c.plain() && self.n_asleep == 0;
-        let (a, g) = self.forces_then_drift(&c, true, fuse);
+        // With `fuse`, the pass also does the next step's drift; the outcome's `max_disp_sq` and `finite` are
+        // that drift's.
+        let (a, g) = self.interleaved(&c, true, fuse);
         if fuse {
             self.drifted = Some((g.max_disp_sq, g.finite));
         }
